@@ -1,0 +1,224 @@
+"""Node-side helpers shared by every node of the suite (needs rclpy).
+
+* :func:`declare_spec` declares a :class:`~imu_driver.common.params.ParamSpec` as ROS parameters with
+  descriptors (description + unit, ranges, read-only), validates start-up values and reports unknown
+  parameter overrides.
+* :class:`SpecParameters` keeps the live, validated spec instance and applies run-time changes:
+  validation in the pre-set callback (a rejected value names the parameter and the allowed range),
+  application in the post-set callback.
+* :class:`DiagnosticsPublisher` publishes ``diagnostic_msgs/DiagnosticArray`` on ``/diagnostics`` at a
+  fixed period and immediately on a change of level.
+* :func:`sensor_qos_kwargs` gives sensor-data QoS that users can override through ``qos_overrides``.
+"""
+from __future__ import annotations
+
+from typing import Any, Callable, Iterable, Mapping
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile, qos_profile_sensor_data
+from rclpy.qos_overriding_options import QoSOverridingOptions
+
+from .params import ParamError, ParamInfo, ParamSpec
+
+__all__ = ["declare_spec", "SpecParameters", "DiagnosticsPublisher", "sensor_qos_kwargs", "OK", "WARN",
+           "ERROR", "STALE", "level_name"]
+
+OK = DiagnosticStatus.OK
+WARN = DiagnosticStatus.WARN
+ERROR = DiagnosticStatus.ERROR
+STALE = DiagnosticStatus.STALE
+_LEVEL_NAMES = {OK: "OK", WARN: "WARN", ERROR: "ERROR", STALE: "STALE"}
+
+
+def level_name(level: int) -> str:
+    return _LEVEL_NAMES.get(int.from_bytes(level, "little") if isinstance(level, bytes) else int(level), "?")
+
+
+_PTYPE = {bool: ParameterType.PARAMETER_BOOL, int: ParameterType.PARAMETER_INTEGER,
+          float: ParameterType.PARAMETER_DOUBLE, str: ParameterType.PARAMETER_STRING,
+          tuple: ParameterType.PARAMETER_DOUBLE_ARRAY, list: ParameterType.PARAMETER_DOUBLE_ARRAY}
+
+
+def descriptor_for(info: ParamInfo, dynamic_typing: bool = False) -> ParameterDescriptor:
+    unit = f" [{info.unit}]" if info.unit else ""
+    d = ParameterDescriptor(name=info.name, type=_PTYPE[info.type],
+                            description=f"{info.description}{unit}", read_only=info.read_only)
+    d.dynamic_typing = dynamic_typing
+    if info.choices is not None:
+        d.additional_constraints = "one of: " + ", ".join(str(c) for c in info.choices)
+    elif info.type is float and (info.min is not None or info.max is not None):
+        d.floating_point_range = [FloatingPointRange(
+            from_value=float(info.min if info.min is not None else -1e308),
+            to_value=float(info.max if info.max is not None else 1e308), step=0.0)]
+    elif info.type is int and (info.min is not None or info.max is not None):
+        d.integer_range = [IntegerRange(from_value=int(info.min if info.min is not None else -(2 ** 62)),
+                                        to_value=int(info.max if info.max is not None else 2 ** 62), step=1)]
+    elif info.type in (tuple, list) and (info.min is not None or info.max is not None):
+        d.additional_constraints = f"each element in {info.range_text()}"
+    return d
+
+
+def _ros_value(info: ParamInfo, v: Any) -> Any:
+    if info.type in (tuple, list):
+        return [float(x) for x in v]
+    return v
+
+
+def unknown_overrides(node: Node, known: Iterable[str]) -> list[str]:
+    """Parameter overrides given to the node (YAML, ``-p``) that no spec declares."""
+    known = set(known) | {"use_sim_time", "qos_overrides"}
+    overrides = getattr(node, "_parameter_overrides", {}) or {}
+    return sorted(k for k in overrides if k.split(".")[0] not in known)
+
+
+def declare_spec(node: Node, spec: type[ParamSpec], *, prefix: str = "",
+                 defaults: Mapping[str, Any] | None = None) -> ParamSpec:
+    """Declare every field of ``spec`` as a ROS parameter and return the validated values.
+
+    Raises ``ValueError`` (naming the parameter and allowed values) when a start-up value is invalid.
+    ``defaults`` overrides spec defaults (e.g. per-instance presets) before user overrides apply.
+    """
+    values = {}
+    for info in spec.infos():
+        default = (defaults or {}).get(info.name, info.default)
+        name = prefix + info.name
+        if node.has_parameter(name):
+            p = node.get_parameter(name)
+        else:
+            p = node.declare_parameter(name, _ros_value(info, default), descriptor_for(info))
+        v = p.value
+        if info.type in (tuple, list) and v is not None:
+            v = tuple(v)
+        values[info.name] = v
+    try:
+        return spec.from_dict(values)
+    except ParamError as e:
+        raise ValueError(f"{node.get_name()}: {e}") from None
+
+
+class SpecParameters:
+    """Live parameter values of a node, validated against one or more specs.
+
+    ``on_change(new_values: dict)`` runs in the post-set callback with the full validated values of
+    every spec after an accepted change.
+    """
+
+    def __init__(self, node: Node, specs: Iterable[type[ParamSpec]], *,
+                 on_change: Callable[[dict[str, ParamSpec]], None] | None = None,
+                 defaults: Mapping[str, Any] | None = None):
+        self.node = node
+        self.specs = list(specs)
+        self.values: dict[str, ParamSpec] = {}
+        for s in self.specs:
+            self.values[s.__name__] = declare_spec(node, s, defaults=defaults)
+        self.unknown = unknown_overrides(node, [n for s in self.specs for n in s.names()])
+        for k in self.unknown:
+            node.get_logger().warning(f"unknown parameter '{k}' ignored; known: "
+                                      + ", ".join(n for s in self.specs for n in s.names()))
+        self.rejected_sets = 0
+        self._on_change = on_change
+        self._pending: dict[str, ParamSpec] | None = None
+        node.add_on_set_parameters_callback(self._validate)
+        node.add_post_set_parameters_callback(self._apply)
+
+    def get(self, spec: type[ParamSpec]):
+        return self.values[spec.__name__]
+
+    def _owner(self, name: str):
+        for s in self.specs:
+            if name in s.names():
+                return s
+        return None
+
+    def _validate(self, params: list[Parameter]) -> SetParametersResult:
+        new = dict(self.values)
+        for p in params:
+            if p.name in ("use_sim_time",) or p.name.startswith("qos_overrides"):
+                continue
+            owner = self._owner(p.name)
+            if owner is None:
+                self.rejected_sets += 1
+                return SetParametersResult(successful=False, reason=f"unknown parameter '{p.name}'")
+            info = owner.info(p.name)
+            if info.read_only:
+                self.rejected_sets += 1
+                return SetParametersResult(successful=False, reason=f"parameter '{p.name}' is read-only")
+            v = p.value
+            if info.type in (tuple, list) and v is not None:
+                v = tuple(v)
+            try:
+                new[owner.__name__] = new[owner.__name__].replace(**{p.name: v})
+            except ParamError as e:
+                self.rejected_sets += 1
+                return SetParametersResult(successful=False, reason=str(e))
+        self._pending = new
+        return SetParametersResult(successful=True)
+
+    def _apply(self, params: list[Parameter]) -> None:
+        if self._pending is None:
+            return
+        self.values = self._pending
+        self._pending = None
+        if self._on_change is not None:
+            self._on_change(self.values)
+
+
+class DiagnosticsPublisher:
+    """Publishes one or more ``DiagnosticStatus`` on ``/diagnostics`` every ``period`` s and on a level change.
+
+    ``status_fn()`` returns a list of ``(name_suffix, level, message, {key: value})``.
+    """
+
+    def __init__(self, node: Node, status_fn: Callable[[], list[tuple[str, int, str, Mapping[str, Any]]]],
+                 *, hardware_id: str = "", period: float = 1.0, topic: str = "/diagnostics"):
+        self.node = node
+        self.status_fn = status_fn
+        self.hardware_id = hardware_id or node.get_name()
+        self.pub = node.create_publisher(DiagnosticArray, topic, 10)
+        self._last_levels: tuple | None = None
+        self.timer = node.create_timer(period, self.publish)
+        self.last: DiagnosticArray | None = None
+
+    def publish(self) -> DiagnosticArray:
+        arr = DiagnosticArray()
+        arr.header.stamp = self.node.get_clock().now().to_msg()
+        levels = []
+        for suffix, level, message, kv in self.status_fn():
+            st = DiagnosticStatus()
+            st.level = bytes([int(level)])
+            st.name = f"{self.node.get_name()}: {suffix}" if suffix else self.node.get_name()
+            st.message = message
+            st.hardware_id = self.hardware_id
+            st.values = [KeyValue(key=str(k), value=_fmt(v)) for k, v in kv.items()]
+            arr.status.append(st)
+            levels.append(int(level))
+        self._last_levels = tuple(levels)
+        self.pub.publish(arr)
+        self.last = arr
+        return arr
+
+    def check_level_change(self) -> None:
+        """Call after state updates; publishes at once when any level differs from the last publish."""
+        levels = tuple(int(s[1]) for s in self.status_fn())
+        if levels != self._last_levels:
+            self.publish()
+
+
+def _fmt(v: Any) -> str:
+    if isinstance(v, float):
+        return f"{v:.6g}"
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_fmt(x) for x in v) + "]"
+    return str(v)
+
+
+def sensor_qos_kwargs(depth: int | None = None) -> dict:
+    """``create_subscription`` kwargs: sensor-data QoS, overridable via ``qos_overrides.<topic>.subscription``."""
+    qos = qos_profile_sensor_data if depth is None else QoSProfile(
+        depth=depth, reliability=qos_profile_sensor_data.reliability,
+        durability=qos_profile_sensor_data.durability, history=qos_profile_sensor_data.history)
+    return {"qos_profile": qos, "qos_overriding_options": QoSOverridingOptions.with_default_policies()}

@@ -1,0 +1,1 @@
+"""oacp_inclinometer: Accelerometer inclinometer: LP, OACP vibration filter, fusion and Kalman filters, LUT calibration, temperature compensation."""
