@@ -23,7 +23,10 @@ if [ ! -f "$STAMP" ] || [ "$(cat "$STAMP")" != "$HASH" ]; then
   "$VENV/bin/python" -m pip install -q --upgrade pip >/dev/null 2>&1 || true
   "$VENV/bin/python" -m pip install -q -r requirements.txt
   for p in imu_driver nmni_fusion oacp_inclinometer redundancy_monitor ptu_reference; do
-    "$VENV/bin/python" -m pip install -q --no-deps --no-build-isolation -e "$p"
+    log="$VENV/.install-$p.log"
+    if ! "$VENV/bin/python" -m pip install -q --no-deps --no-build-isolation -e "$p" >"$log" 2>&1; then
+      cat "$log" >&2; echo "setup: installing package $p failed" >&2; exit 1
+    fi
   done
   echo "$HASH" > "$STAMP"
 fi
