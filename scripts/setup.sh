@@ -16,6 +16,9 @@ if [ ! -x "$VENV/bin/python" ]; then
   echo "setup: creating $VENV with $("$PY" --version)"
   "$PY" -m venv "$VENV"
 fi
+# one installer at a time (several shells may call this at once)
+exec 9>"$VENV/.setup.lock"
+flock 9
 STAMP="$VENV/.suite-installed"
 HASH="$(cat requirements.txt */setup.py | sha256sum | cut -d' ' -f1)"
 if [ ! -f "$STAMP" ] || [ "$(cat "$STAMP")" != "$HASH" ]; then
