@@ -1,0 +1,64 @@
+"""Batch engine: run a filter over whole arrays in compiled code (same kernel as the per-sample API).
+
+    from nmni_fusion.batch import estimate
+    q = estimate(gyr, acc, mag=None, rate=285.714, algorithm='madgwick', nmni=True, beta=0.04)
+
+* ``gyr`` (N,3) rad/s, ``acc`` (N,3) m/s² (any unit: normalised), ``mag`` (N,3) any unit or None (6D).
+* ``rate``: sampling rate in Hz (constant Δt = 1/rate).
+* returns (N,4) w x y z quaternions of the sensor frame relative to ``world_frame`` (ENU default).
+  Rows before the first valid sample are NaN; a non-finite input row repeats the previous output.
+* unknown parameter names or out-of-range values raise ``ValueError`` naming the parameter.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from imu_driver.common.params import ParamError
+
+from . import kernels as K
+from .core import FilterConfig, make_config
+
+__all__ = ["estimate", "estimate_full"]
+
+
+def _arr(name: str, a, n: int | None = None) -> np.ndarray:
+    a = np.ascontiguousarray(a, dtype=np.float64)
+    if a.ndim != 2 or a.shape[1] != 3:
+        raise ValueError(f"{name} must have shape (N, 3), got {a.shape}")
+    if n is not None and a.shape[0] != n:
+        raise ValueError(f"{name} has {a.shape[0]} rows, expected {n}")
+    return a
+
+
+def estimate_full(gyr, acc, mag=None, rate: float | None = None, algorithm: str = "madgwick", nmni: bool = True,
+                  *, config: FilterConfig | None = None, **params) -> dict:
+    """Like :func:`estimate`, also returning the per-sample status codes and the final filter state
+    (``{'q', 'status', 'bias', 'threshold'}``)."""
+    if rate is None or isinstance(rate, bool) or not isinstance(rate, (int, float)) or not math.isfinite(rate) \
+            or rate <= 0:
+        raise ParamError("rate", f"sampling rate must be a positive number in Hz, got {rate!r}")
+    cfg = config if config is not None else make_config(algorithm, nmni, **params)
+    gyr = _arr("gyr", gyr)
+    n = gyr.shape[0]
+    acc = _arr("acc", acc, n)
+    use_mag = mag is not None
+    mag = _arr("mag", mag, n) if use_mag else np.zeros((1, 3))
+    st = np.zeros(K.STATE_SIZE)
+    nm = np.zeros(K.NM_SIZE)
+    buf = np.zeros((cfg.buf_len, 3))
+    out = np.empty((n, 4))
+    status = np.empty(n, dtype=np.int8)
+    K.run_batch(st, nm, buf, cfg.fp, cfg.code, gyr, acc, mag, use_mag, np.array([1.0 / float(rate)]), out,
+                status)
+    if cfg.world_frame != "ENU":
+        K.rotate_frame(cfg.frame_q, out)
+    return {"q": out, "status": status, "bias": nm[K.NM_BIAS:K.NM_BIAS + 3].copy(),
+            "threshold": nm[K.NM_TH:K.NM_TH + 3].copy()}
+
+
+def estimate(gyr, acc, mag=None, rate: float | None = None, algorithm: str = "madgwick", nmni: bool = True,
+             **params) -> np.ndarray:
+    """(N,4) wxyz sensor-to-``world_frame`` orientations of ``algorithm`` (with NMNI gating if ``nmni``)."""
+    return estimate_full(gyr, acc, mag, rate, algorithm, nmni, **params)["q"]

@@ -1,0 +1,185 @@
+"""Per-sample API (drives the node) on top of the numba kernels shared with :mod:`nmni_fusion.batch`.
+
+``OrientationFilter(algorithm, nmni, **params).update(gyr, acc, mag, dt)`` processes one sample with
+exactly the kernel the batch loop runs, so both paths agree to rounding (tested to 1e-9).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from imu_driver.common.params import ParamError
+from imu_driver.common.quaternion import quat_conj, quat_mul, quat_to_rpy, world_frame_quat
+
+from . import kernels as K
+from .params import (ALGORITHM_SPECS, ALGORITHMS, CommonParams, ImprovedParams, NmniParams, check_kw)
+
+__all__ = ["OrientationFilter", "FilterConfig", "make_config", "tf_rotation", "STATUS_NAMES"]
+
+STATUS_NAMES = {K.OK: "ok", K.GYRO_ONLY: "gyro_only", K.SKIPPED: "skipped"}
+
+
+class FilterConfig:
+    """Validated parameters of one filter instance packed for the kernels."""
+
+    def __init__(self, algorithm: str, nmni: bool, specs: dict):
+        self.algorithm = algorithm
+        self.nmni = bool(nmni)
+        self.specs = specs
+        alg = specs[ALGORITHM_SPECS[algorithm].__name__]
+        nm: NmniParams = specs["NmniParams"]
+        imp: ImprovedParams = specs["ImprovedParams"]
+        common: CommonParams = specs["CommonParams"]
+        fp = np.zeros(K.FP_SIZE)
+        if algorithm == "madgwick":
+            fp[K.P_GAIN] = alg.beta
+        elif algorithm == "mahony":
+            fp[K.P_GAIN] = alg.kp
+            fp[K.P_GAIN2] = alg.ki
+        elif algorithm == "complementary":
+            fp[K.P_GAIN] = alg.alpha
+        else:
+            fp[K.P_GAIN] = alg.Q_acc
+            fp[K.P_GAIN2] = alg.Q_bias
+            fp[K.P_GAIN3] = alg.R
+        fp[K.P_NMNI] = 1.0 if nmni else 0.0
+        fp[K.P_N] = nm.nmni_bias_samples
+        fp[K.P_W] = nm.nmni_window
+        fp[K.P_ARS] = math.radians(nm.nmni_ars)
+        fp[K.P_IMPROVED] = 1.0 if common.variant == "improved" else 0.0
+        fp[K.P_REST_TAU] = imp.rest_bias_tau
+        fp[K.P_REST_GAIN] = imp.rest_acc_gain
+        fp[K.P_MOTION_GAIN] = imp.motion_acc_gain
+        self.fp = fp
+        self.code = K.ALGO_CODES[algorithm]
+        self.world_frame = common.world_frame
+        self.frame_q = world_frame_quat(common.world_frame)
+        self.buf_len = nm.nmni_bias_samples + nm.nmni_window
+
+    def values(self) -> dict:
+        out = {}
+        for s in self.specs.values():
+            out.update(s.to_dict())
+        return out
+
+
+def make_config(algorithm: str = "madgwick", nmni: bool = True, **params) -> FilterConfig:
+    """Validate ``params`` for ``algorithm``; unknown or out-of-range values raise ``ValueError``
+    (``ParamError``) naming the parameter.  Accepted: the algorithm's spec, NmniParams (ignored when
+    ``nmni=False``), CommonParams (``world_frame``, ``variant``) and ImprovedParams."""
+    if algorithm not in ALGORITHMS:
+        raise ParamError("algorithm", f"{algorithm!r} is not allowed; allowed values: "
+                                      + ", ".join(repr(a) for a in ALGORITHMS))
+    if not isinstance(nmni, (bool, np.bool_)):
+        raise ParamError("nmni", f"expected a bool, got {nmni!r}")
+    spec_list = [ALGORITHM_SPECS[algorithm], NmniParams, CommonParams, ImprovedParams]
+    for k in params:
+        if k not in {n for s in spec_list for n in s.names()}:
+            others = [a for a, s in ALGORITHM_SPECS.items() if k in s.names()]
+            if others:
+                raise ParamError(k, f"not a parameter of algorithm {algorithm!r} (belongs to {others[0]!r})")
+    return FilterConfig(algorithm, bool(nmni), check_kw(spec_list, params))
+
+
+def tf_rotation(q_sensor_to_world, reverse: bool = False) -> np.ndarray:
+    """Rotation of the TF transform: forward = child sensor frame in the parent world frame (= q);
+    ``reverse=True`` = the world frame as child of the sensor frame (= q⁻¹, the exact inverse)."""
+    q = np.asarray(q_sensor_to_world, dtype=float)
+    return quat_conj(q) if reverse else q.copy()
+
+
+class OrientationFilter:
+    """One orientation filter instance fed sample by sample.
+
+    ``update(gyr, acc, mag=None, dt=...)`` returns a status: ``'ok'``, ``'gyro_only'`` (zero-norm acc:
+    gyro integration only) or ``'skipped'`` (non-finite input or not yet initialised; state unchanged).
+    The first valid sample initialises the orientation from accel (+ mag).
+    """
+
+    def __init__(self, algorithm: str = "madgwick", nmni: bool = True, config: FilterConfig | None = None,
+                 **params):
+        self.config = config if config is not None else make_config(algorithm, nmni, **params)
+        self.st = np.zeros(K.STATE_SIZE)
+        self.nm = np.zeros(K.NM_SIZE)
+        self.buf = np.zeros((self.config.buf_len, 3))
+
+    # ---- configuration -------------------------------------------------------------------------------
+    @property
+    def algorithm(self) -> str:
+        return self.config.algorithm
+
+    def set_params(self, **params) -> None:
+        """Change gains / thresholds at run time (state kept; validated; N/n changes apply from the next
+        calibration)."""
+        vals = {k: v for k, v in self.config.values().items()}
+        vals.update(params)
+        specs = [ALGORITHM_SPECS[self.config.algorithm], NmniParams, CommonParams, ImprovedParams]
+        vals = {k: v for k, v in vals.items() if k in {n for s in specs for n in s.names()}}
+        new = make_config(self.config.algorithm, self.config.nmni, **vals)
+        if new.buf_len != self.buf.shape[0]:
+            if int(self.nm[K.NM_COUNT]) < self.buf.shape[0]:
+                # calibration in progress: restart it with the new sizes
+                self.nm[K.NM_COUNT] = 0
+            self.buf = np.zeros((new.buf_len, 3))
+        self.config = new
+
+    # ---- state ---------------------------------------------------------------------------------------
+    def reset(self) -> None:
+        """Forget orientation and NMNI state (the next sample re-initialises from accel and a new bias
+        calibration starts)."""
+        self.st[:] = 0.0
+        self.nm[:] = 0.0
+
+    def restart_calibration(self) -> None:
+        """Start a new NMNI start-up bias calibration (N rest samples, then n threshold samples)."""
+        self.nm[:] = 0.0
+
+    @property
+    def initialized(self) -> bool:
+        return self.st[K.S_INIT] > 0.5
+
+    @property
+    def calibrating(self) -> bool:
+        return self.config.nmni and int(self.nm[K.NM_COUNT]) < self.config.buf_len
+
+    @property
+    def q_enu(self) -> np.ndarray:
+        return self.st[0:4].copy()
+
+    @property
+    def q(self) -> np.ndarray:
+        """Orientation of the sensor relative to ``world_frame``."""
+        return quat_mul(self.config.frame_q, self.st[0:4])
+
+    @property
+    def rpy(self) -> np.ndarray:
+        return quat_to_rpy(self.q)
+
+    @property
+    def bias(self) -> np.ndarray:
+        return self.nm[K.NM_BIAS:K.NM_BIAS + 3].copy()
+
+    @property
+    def threshold(self) -> np.ndarray:
+        return self.nm[K.NM_TH:K.NM_TH + 3].copy()
+
+    @property
+    def stationary(self) -> np.ndarray:
+        return self.nm[K.NM_STAT:K.NM_STAT + 3] > 0.5
+
+    @property
+    def gated_rate(self) -> np.ndarray:
+        return self.nm[K.NM_G:K.NM_G + 3].copy()
+
+    def update(self, gyr, acc, mag=None, dt: float = 0.01) -> str:
+        g = gyr
+        a = acc
+        if mag is None:
+            s = K.step(self.st, self.nm, self.buf, self.config.fp, self.config.code, float(g[0]), float(g[1]),
+                       float(g[2]), float(a[0]), float(a[1]), float(a[2]), 0.0, 0.0, 0.0, False, float(dt))
+        else:
+            s = K.step(self.st, self.nm, self.buf, self.config.fp, self.config.code, float(g[0]), float(g[1]),
+                       float(g[2]), float(a[0]), float(a[1]), float(a[2]), float(mag[0]), float(mag[1]),
+                       float(mag[2]), True, float(dt))
+        return STATUS_NAMES[int(s)]

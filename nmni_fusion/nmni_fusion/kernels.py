@@ -1,0 +1,517 @@
+"""Numba kernels: the one core of every filter.  The per-sample classes call :func:`step` on one
+sample; :func:`run_batch` loops the very same :func:`step` in compiled code.  Scalar formulas mirror
+``imu_driver.common.quaternion`` (wxyz, sensor-to-world, ZYX roll/pitch/yaw, ENU internally).
+
+Array layouts (float64):
+
+* ``st`` (STATE_SIZE): filter state; ``st[0:4]`` = q (sensor->ENU), see the ``S_*`` indices.
+* ``nm`` (NM_SIZE): NMNI per-axis state (count, bias, threshold, stationary flags, gated rate).
+* ``buf`` ((N + W), 3): the thesis' bounded sample memory (N start-up samples + W window samples).
+* ``fp`` (FP_SIZE): parameters, see the ``P_*`` indices.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+# ---- algorithm codes -----------------------------------------------------------------------------------
+A_MADGWICK, A_MAHONY, A_COMPLEMENTARY, A_KALMAN = 0, 1, 2, 3
+ALGO_CODES = {"madgwick": A_MADGWICK, "mahony": A_MAHONY, "complementary": A_COMPLEMENTARY,
+              "kalman": A_KALMAN}
+
+# ---- parameter vector ----------------------------------------------------------------------------------
+P_GAIN = 0        # beta | kp | alpha | Q_acc
+P_GAIN2 = 1       # -    | ki | -     | Q_bias
+P_GAIN3 = 2       # -    | -  | -     | R
+P_NMNI = 3        # 1 = NMNI gating on
+P_N = 4           # start-up bias samples N
+P_W = 5           # threshold window n (= W)
+P_ARS = 6         # ARS in rad/s
+P_IMPROVED = 7    # 1 = improved variant
+P_REST_TAU = 8    # improved: rest bias re-estimation time constant (s), 0 = off
+P_REST_GAIN = 9   # improved: accel-gain factor while all axes stationary
+P_MOTION_GAIN = 10  # improved: accel-gain factor while moving
+FP_SIZE = 12
+
+# ---- filter state --------------------------------------------------------------------------------------
+S_Q = 0           # 0..3 quaternion
+S_EI = 4          # 4..6 Mahony integral term
+S_KR = 7          # 7..12 Kalman roll  [θ, b, P00, P01, P10, P11]
+S_KP = 13         # 13..18 Kalman pitch
+S_KY = 19         # 19..24 Kalman yaw (9D) / yaw angle (6D)
+S_ROLL = 25       # complementary roll, pitch, yaw
+S_PITCH = 26
+S_YAW = 27
+S_INIT = 28       # 1 once initialised
+STATE_SIZE = 32
+
+# ---- NMNI state ----------------------------------------------------------------------------------------
+NM_COUNT = 0      # samples seen since (re)calibration start
+NM_BIAS = 1       # 1..3 ω_bias
+NM_TH = 4         # 4..6 ω_th
+NM_STAT = 7       # 7..9 1 = stationary
+NM_G = 10         # 10..12 gated, bias-removed rate of the last sample
+NM_RENOV = 13     # number of threshold renovations (all axes)
+NM_SIZE = 16
+
+# step() return codes
+OK, GYRO_ONLY, SKIPPED = 0, 1, 2
+
+
+@njit(cache=True, inline="always")
+def kalman_step(s, z, rate, dt, q_acc, q_bias, r):
+    """One predict+correct of the [θ, bias] filter; ``s`` = [θ, b, P00, P01, P10, P11] (in place)."""
+    th = s[0] + dt * (rate - s[1])
+    p00 = s[2] + dt * (dt * s[5] - s[3] - s[4] + q_acc)
+    p01 = s[3] - dt * s[5]
+    p10 = s[4] - dt * s[5]
+    p11 = s[5] + q_bias * dt
+    S = p00 + r
+    k0 = p00 / S
+    k1 = p10 / S
+    y = z - th
+    s[0] = th + k0 * y
+    s[1] = s[1] + k1 * y
+    s[2] = p00 - k0 * p00
+    s[3] = p01 - k0 * p01
+    s[4] = p10 - k1 * p00
+    s[5] = p11 - k1 * p01
+    return s[0]
+
+
+@njit(cache=True)
+def kalman_batch_kernel(s, z, rate, dt, q_acc, q_bias, r, initialized, theta, bias):
+    n = z.shape[0]
+    start = 0
+    if not initialized and n > 0:
+        s[0] = z[0]
+        theta[0] = s[0]
+        bias[0] = s[1]
+        start = 1
+    for i in range(start, n):
+        kalman_step(s, z[i], rate[i], dt[i], q_acc, q_bias, r)
+        theta[i] = s[0]
+        bias[i] = s[1]
+
+
+# ---- NMNI ----------------------------------------------------------------------------------------------
+@njit(cache=True, inline="always")
+def nmni_step(nm, buf, fp, gx, gy, gz, dt):
+    """Gate one raw gyro sample; writes the gated rate to nm[NM_G:NM_G+3]; returns True if all axes
+    are stationary."""
+    n_bias = int(fp[P_N])
+    n_win = int(fp[P_W])
+    c = int(nm[NM_COUNT])
+    if c < n_bias:
+        # start-up: the sensor is assumed at rest -> store, output zero rate
+        buf[c, 0] = gx
+        buf[c, 1] = gy
+        buf[c, 2] = gz
+        if c == n_bias - 1:
+            for j in range(3):
+                acc = 0.0
+                for k in range(n_bias):
+                    acc += buf[k, j]
+                nm[NM_BIAS + j] = acc / n_bias
+        nm[NM_COUNT] = c + 1
+        for j in range(3):
+            nm[NM_G + j] = 0.0
+            nm[NM_STAT + j] = 1.0
+        return True
+    if c < n_bias + n_win:
+        # first threshold window: |ω - bias|
+        buf[c, 0] = abs(gx - nm[NM_BIAS])
+        buf[c, 1] = abs(gy - nm[NM_BIAS + 1])
+        buf[c, 2] = abs(gz - nm[NM_BIAS + 2])
+        if c == n_bias + n_win - 1:
+            for j in range(3):
+                mx = 0.0
+                for k in range(n_bias, n_bias + n_win):
+                    if buf[k, j] > mx:
+                        mx = buf[k, j]
+                nm[NM_TH + j] = mx
+        nm[NM_COUNT] = c + 1
+        for j in range(3):
+            nm[NM_G + j] = 0.0
+            nm[NM_STAT + j] = 1.0
+        return True
+    ars = fp[P_ARS]
+    still = True
+    for j in range(3):
+        if j == 0:
+            w = gx - nm[NM_BIAS]
+        elif j == 1:
+            w = gy - nm[NM_BIAS + 1]
+        else:
+            w = gz - nm[NM_BIAS + 2]
+        a = abs(w)
+        th = nm[NM_TH + j]
+        if a <= th:
+            nm[NM_G + j] = 0.0
+            nm[NM_STAT + j] = 1.0
+        elif a - th < ars:
+            # renovating model: the threshold grows by at most one LSB
+            nm[NM_TH + j] = a
+            nm[NM_RENOV] += 1.0
+            nm[NM_G + j] = 0.0
+            nm[NM_STAT + j] = 1.0
+        else:
+            nm[NM_G + j] = w
+            nm[NM_STAT + j] = 0.0
+            still = False
+    if still and fp[P_IMPROVED] > 0.5 and fp[P_REST_TAU] > 0.0:
+        # improved: re-estimate the bias while all three axes are at rest (first-order low-pass)
+        k = dt / (fp[P_REST_TAU] + dt)
+        nm[NM_BIAS] += k * (gx - nm[NM_BIAS])
+        nm[NM_BIAS + 1] += k * (gy - nm[NM_BIAS + 1])
+        nm[NM_BIAS + 2] += k * (gz - nm[NM_BIAS + 2])
+    return still
+
+
+# ---- quaternion helpers --------------------------------------------------------------------------------
+@njit(cache=True, inline="always")
+def _rpy_to_q(st, roll, pitch, yaw):
+    cr = math.cos(0.5 * roll)
+    sr = math.sin(0.5 * roll)
+    cp = math.cos(0.5 * pitch)
+    sp = math.sin(0.5 * pitch)
+    cy = math.cos(0.5 * yaw)
+    sy = math.sin(0.5 * yaw)
+    st[0] = cr * cp * cy + sr * sp * sy
+    st[1] = sr * cp * cy - cr * sp * sy
+    st[2] = cr * sp * cy + sr * cp * sy
+    st[3] = cr * cp * sy - sr * sp * cy
+
+
+@njit(cache=True, inline="always")
+def _wrap(a):
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+@njit(cache=True, inline="always")
+def _heading(roll, pitch, mx, my, mz):
+    """ENU yaw (ZYX) that points the horizontal magnetic field to north (+y)."""
+    cr = math.cos(roll)
+    sr = math.sin(roll)
+    cp = math.cos(pitch)
+    sp = math.sin(pitch)
+    hx = cp * mx + sp * (sr * my + cr * mz)
+    hy = cr * my - sr * mz
+    return _wrap(0.5 * math.pi - math.atan2(hy, hx))
+
+
+@njit(cache=True, inline="always")
+def _init(st, ax, ay, az, mx, my, mz, use_mag):
+    roll = math.atan2(ay, az)
+    pitch = math.atan2(-ax, math.sqrt(ay * ay + az * az))
+    yaw = 0.0
+    if use_mag:
+        yaw = _heading(roll, pitch, mx, my, mz)
+    _rpy_to_q(st, roll, pitch, yaw)
+    st[S_ROLL] = roll
+    st[S_PITCH] = pitch
+    st[S_YAW] = yaw
+    for base in (S_KR, S_KP, S_KY):
+        for k in range(6):
+            st[base + k] = 0.0
+    st[S_KR] = roll
+    st[S_KP] = pitch
+    st[S_KY] = yaw
+    st[S_EI] = 0.0
+    st[S_EI + 1] = 0.0
+    st[S_EI + 2] = 0.0
+    st[S_INIT] = 1.0
+
+
+@njit(cache=True, inline="always")
+def _integrate(st, gx, gy, gz, cx, cy, cz, gain, dt):
+    """q += (½ q ⊗ ω − gain·c) Δt, normalised; c is the (normalised) correction quaternion."""
+    w = st[0]
+    x = st[1]
+    y = st[2]
+    z = st[3]
+    dw = 0.5 * (-x * gx - y * gy - z * gz)
+    dx = 0.5 * (w * gx + y * gz - z * gy)
+    dy = 0.5 * (w * gy - x * gz + z * gx)
+    dz = 0.5 * (w * gz + x * gy - y * gx)
+    w += dt * dw
+    x += dt * dx
+    y += dt * dy
+    z += dt * dz
+    n = 1.0 / math.sqrt(w * w + x * x + y * y + z * z)
+    st[0] = w * n
+    st[1] = x * n
+    st[2] = y * n
+    st[3] = z * n
+
+
+@njit(cache=True, inline="always")
+def _madgwick(st, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc, use_mag, beta, dt):
+    w = st[0]
+    x = st[1]
+    y = st[2]
+    z = st[3]
+    dw = 0.5 * (-x * gx - y * gy - z * gz)
+    dx = 0.5 * (w * gx + y * gz - z * gy)
+    dy = 0.5 * (w * gy - x * gz + z * gx)
+    dz = 0.5 * (w * gz + x * gy - y * gx)
+    if use_acc:
+        # gradient of ½|Rᵀ e_z − â|² (Madgwick 2010, IMU form)
+        ww = w * w
+        xx = x * x
+        yy = y * y
+        zz = z * z
+        s0 = 4.0 * w * yy + 2.0 * y * ax + 4.0 * w * xx - 2.0 * x * ay
+        s1 = 4.0 * x * zz - 2.0 * z * ax + 4.0 * ww * x - 2.0 * w * ay - 4.0 * x + 8.0 * x * xx \
+            + 8.0 * x * yy + 4.0 * x * az
+        s2 = 4.0 * ww * y + 2.0 * w * ax + 4.0 * y * zz - 2.0 * z * ay - 4.0 * y + 8.0 * y * xx \
+            + 8.0 * y * yy + 4.0 * y * az
+        s3 = 4.0 * xx * z - 2.0 * x * ax + 4.0 * yy * z - 2.0 * y * ay
+        if use_mag:
+            # field reference b = [0, b_h, b_z] in ENU from h = q ⊗ m ⊗ q*; gradient 2·b ⊗ q ⊗ m
+            hx = (ww + xx - yy - zz) * mx + 2.0 * (x * y - w * z) * my + 2.0 * (x * z + w * y) * mz
+            hy = 2.0 * (x * y + w * z) * mx + (ww - xx + yy - zz) * my + 2.0 * (y * z - w * x) * mz
+            hz = 2.0 * (x * z - w * y) * mx + 2.0 * (y * z + w * x) * my + (ww - xx - yy + zz) * mz
+            bh = math.sqrt(hx * hx + hy * hy)
+            bz = hz
+            # p = b ⊗ q  with b = (0, 0, bh, bz)
+            pw = -bh * y - bz * z
+            px = bh * z - bz * y
+            py = bh * w + bz * x
+            pz = -bh * x + bz * w
+            # r = p ⊗ (0, m)
+            rw = -px * mx - py * my - pz * mz
+            rx = pw * mx + py * mz - pz * my
+            ry = pw * my - px * mz + pz * mx
+            rz = pw * mz + px * my - py * mx
+            # remove the radial part (only the tangential direction rotates q), scale like the acc part
+            d = rw * w + rx * x + ry * y + rz * z
+            s0 += 2.0 * (rw - d * w)
+            s1 += 2.0 * (rx - d * x)
+            s2 += 2.0 * (ry - d * y)
+            s3 += 2.0 * (rz - d * z)
+        ns = s0 * s0 + s1 * s1 + s2 * s2 + s3 * s3
+        if ns > 0.0:
+            ns = beta / math.sqrt(ns)
+            dw -= ns * s0
+            dx -= ns * s1
+            dy -= ns * s2
+            dz -= ns * s3
+    w += dt * dw
+    x += dt * dx
+    y += dt * dy
+    z += dt * dz
+    n = 1.0 / math.sqrt(w * w + x * x + y * y + z * z)
+    st[0] = w * n
+    st[1] = x * n
+    st[2] = y * n
+    st[3] = z * n
+
+
+@njit(cache=True, inline="always")
+def _mahony(st, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc, use_mag, kp, ki, dt):
+    w = st[0]
+    x = st[1]
+    y = st[2]
+    z = st[3]
+    if use_acc:
+        # estimated gravity direction in the sensor frame v = Rᵀ e_z; e = â × v
+        vx = 2.0 * (x * z - w * y)
+        vy = 2.0 * (w * x + y * z)
+        vz = w * w - x * x - y * y + z * z
+        ex = ay * vz - az * vy
+        ey = az * vx - ax * vz
+        ez = ax * vy - ay * vx
+        if use_mag:
+            ww = w * w
+            xx = x * x
+            yy = y * y
+            zz = z * z
+            hx = (ww + xx - yy - zz) * mx + 2.0 * (x * y - w * z) * my + 2.0 * (x * z + w * y) * mz
+            hy = 2.0 * (x * y + w * z) * mx + (ww - xx + yy - zz) * my + 2.0 * (y * z - w * x) * mz
+            hz = 2.0 * (x * z - w * y) * mx + 2.0 * (y * z + w * x) * my + (ww - xx - yy + zz) * mz
+            bh = math.sqrt(hx * hx + hy * hy)
+            # estimated field direction in the sensor frame u = Rᵀ [0, bh, hz]
+            ux = 2.0 * (x * y + w * z) * bh + 2.0 * (x * z - w * y) * hz
+            uy = (ww - xx + yy - zz) * bh + 2.0 * (y * z + w * x) * hz
+            uz = 2.0 * (y * z - w * x) * bh + (ww - xx - yy + zz) * hz
+            ex += my * uz - mz * uy
+            ey += mz * ux - mx * uz
+            ez += mx * uy - my * ux
+        if ki > 0.0:
+            st[S_EI] += ki * ex * dt
+            st[S_EI + 1] += ki * ey * dt
+            st[S_EI + 2] += ki * ez * dt
+        gx += kp * ex + st[S_EI]
+        gy += kp * ey + st[S_EI + 1]
+        gz += kp * ez + st[S_EI + 2]
+    else:
+        gx += st[S_EI]
+        gy += st[S_EI + 1]
+        gz += st[S_EI + 2]
+    _integrate(st, gx, gy, gz, 0.0, 0.0, 0.0, 0.0, dt)
+
+
+@njit(cache=True, inline="always")
+def _euler_rates(roll, pitch, gx, gy, gz):
+    sr = math.sin(roll)
+    cr = math.cos(roll)
+    cp = math.cos(pitch)
+    if abs(cp) < 1e-6:
+        cp = 1e-6 if cp >= 0 else -1e-6
+    tp = math.sin(pitch) / cp
+    return (gx + sr * tp * gy + cr * tp * gz, cr * gy - sr * gz, (sr * gy + cr * gz) / cp)
+
+
+@njit(cache=True, inline="always")
+def _complementary(st, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc, use_mag, alpha, dt):
+    roll = st[S_ROLL]
+    pitch = st[S_PITCH]
+    yaw = st[S_YAW]
+    dr, dp, dy = _euler_rates(roll, pitch, gx, gy, gz)
+    roll = _wrap(roll + dr * dt)
+    pitch = pitch + dp * dt
+    yaw = _wrap(yaw + dy * dt)
+    if use_acc:
+        ra = math.atan2(ay, az)
+        pa = math.atan2(-ax, math.sqrt(ay * ay + az * az))
+        roll = _wrap(roll + (1.0 - alpha) * _wrap(ra - roll))
+        pitch = pitch + (1.0 - alpha) * (pa - pitch)
+        if use_mag:
+            ya = _heading(roll, pitch, mx, my, mz)
+            yaw = _wrap(yaw + (1.0 - alpha) * _wrap(ya - yaw))
+    st[S_ROLL] = roll
+    st[S_PITCH] = pitch
+    st[S_YAW] = yaw
+    _rpy_to_q(st, roll, pitch, yaw)
+
+
+@njit(cache=True, inline="always")
+def _kalman(st, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc, use_mag, q_acc, q_bias, r, dt):
+    roll = st[S_KR]
+    pitch = st[S_KP]
+    dr, dp, dy = _euler_rates(roll, pitch, gx, gy, gz)
+    if use_acc:
+        ra = math.atan2(ay, az)
+        pa = math.atan2(-ax, math.sqrt(ay * ay + az * az))
+        # wrap the roll measurement next to the prediction so the innovation never jumps by 2π
+        kalman_step(st[S_KR:S_KR + 6], roll + _wrap(ra - roll), dr, dt, q_acc, q_bias, r)
+        kalman_step(st[S_KP:S_KP + 6], pa, dp, dt, q_acc, q_bias, r)
+        st[S_KR] = _wrap(st[S_KR])
+    else:
+        st[S_KR] = _wrap(roll + dt * (dr - st[S_KR + 1]))
+        st[S_KP] = pitch + dt * (dp - st[S_KP + 1])
+    yaw = st[S_KY]
+    if use_mag and use_acc:
+        ya = _heading(st[S_KR], st[S_KP], mx, my, mz)
+        kalman_step(st[S_KY:S_KY + 6], yaw + _wrap(ya - yaw), dy, dt, q_acc, q_bias, r)
+        st[S_KY] = _wrap(st[S_KY])
+    else:
+        st[S_KY] = _wrap(yaw + dt * (dy - st[S_KY + 1]))
+    _rpy_to_q(st, st[S_KR], st[S_KP], st[S_KY])
+
+
+@njit(cache=True)
+def step(st, nm, buf, fp, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_mag, dt):
+    """Process one sample (raw gyro rad/s, acc any unit, mag any unit) in place; returns a status code.
+
+    SKIPPED: gyro or acc non-finite, or dt invalid (state untouched); GYRO_ONLY: acc has zero norm.
+    Magnetometer samples that are non-finite or zero fall back to the 6D update.
+    """
+    if not (math.isfinite(gx) and math.isfinite(gy) and math.isfinite(gz) and math.isfinite(ax)
+            and math.isfinite(ay) and math.isfinite(az)) or not (dt >= 0.0) or not math.isfinite(dt):
+        return SKIPPED
+    na = math.sqrt(ax * ax + ay * ay + az * az)
+    use_acc = na > 0.0
+    if use_mag:
+        if not (math.isfinite(mx) and math.isfinite(my) and math.isfinite(mz)):
+            use_mag = False
+        else:
+            nmag = math.sqrt(mx * mx + my * my + mz * mz)
+            if nmag > 0.0:
+                mx /= nmag
+                my /= nmag
+                mz /= nmag
+            else:
+                use_mag = False
+    if st[S_INIT] < 0.5:
+        if not use_acc:
+            return SKIPPED
+        ax /= na
+        ay /= na
+        az /= na
+        _init(st, ax, ay, az, mx, my, mz, use_mag)
+        if fp[P_NMNI] > 0.5:
+            nmni_step(nm, buf, fp, gx, gy, gz, dt)
+        return OK
+    still = False
+    if fp[P_NMNI] > 0.5:
+        still = nmni_step(nm, buf, fp, gx, gy, gz, dt)
+        gx = nm[NM_G]
+        gy = nm[NM_G + 1]
+        gz = nm[NM_G + 2]
+    if use_acc:
+        ax /= na
+        ay /= na
+        az /= na
+    use_mag = use_mag and use_acc
+    gain_f = 1.0
+    if fp[P_IMPROVED] > 0.5:
+        gain_f = fp[P_REST_GAIN] if still else fp[P_MOTION_GAIN]
+    if algo == A_MADGWICK:
+        _madgwick(st, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc, use_mag, fp[P_GAIN] * gain_f, dt)
+    elif algo == A_MAHONY:
+        _mahony(st, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc, use_mag, fp[P_GAIN] * gain_f,
+                fp[P_GAIN2] * gain_f, dt)
+    elif algo == A_COMPLEMENTARY:
+        alpha = 1.0 - (1.0 - fp[P_GAIN]) * gain_f
+        if alpha < 0.0:
+            alpha = 0.0
+        _complementary(st, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc, use_mag, alpha, dt)
+    else:
+        _kalman(st, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc, use_mag, fp[P_GAIN],
+                fp[P_GAIN2], fp[P_GAIN3] / (gain_f if gain_f > 0.0 else 1e-12), dt)
+    if use_acc:
+        return OK
+    return GYRO_ONLY
+
+
+@njit(cache=True)
+def run_batch(st, nm, buf, fp, algo, gyr, acc, mag, use_mag, dt, out, status):
+    """Loop :func:`step` over arrays; ``dt`` has length 1 (constant) or N. Rows before the first valid
+    sample are NaN; a skipped row repeats the previous output."""
+    n = gyr.shape[0]
+    const_dt = dt.shape[0] == 1
+    for i in range(n):
+        d = dt[0] if const_dt else dt[i]
+        if use_mag:
+            s = step(st, nm, buf, fp, algo, gyr[i, 0], gyr[i, 1], gyr[i, 2], acc[i, 0], acc[i, 1], acc[i, 2],
+                     mag[i, 0], mag[i, 1], mag[i, 2], True, d)
+        else:
+            s = step(st, nm, buf, fp, algo, gyr[i, 0], gyr[i, 1], gyr[i, 2], acc[i, 0], acc[i, 1], acc[i, 2],
+                     0.0, 0.0, 0.0, False, d)
+        status[i] = s
+        if st[S_INIT] > 0.5:
+            out[i, 0] = st[0]
+            out[i, 1] = st[1]
+            out[i, 2] = st[2]
+            out[i, 3] = st[3]
+        else:
+            out[i, 0] = np.nan
+            out[i, 1] = np.nan
+            out[i, 2] = np.nan
+            out[i, 3] = np.nan
+
+
+@njit(cache=True)
+def rotate_frame(fq, out):
+    """out[i] = fq ⊗ out[i] in place (world-frame change)."""
+    a0, a1, a2, a3 = fq[0], fq[1], fq[2], fq[3]
+    for i in range(out.shape[0]):
+        b0, b1, b2, b3 = out[i, 0], out[i, 1], out[i, 2], out[i, 3]
+        out[i, 0] = a0 * b0 - a1 * b1 - a2 * b2 - a3 * b3
+        out[i, 1] = a0 * b1 + a1 * b0 + a2 * b3 - a3 * b2
+        out[i, 2] = a0 * b2 - a1 * b3 + a2 * b0 + a3 * b1
+        out[i, 3] = a0 * b3 + a1 * b2 - a2 * b1 + a3 * b0

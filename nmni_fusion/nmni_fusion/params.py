@@ -1,0 +1,115 @@
+"""Parameter specs of nmni_fusion: the single source of truth for defaults, ranges and units.
+
+Thesis defaults are the defaults (N = 100, n = 10, ARS = 0.00875 °/s, Madgwick β = 0.40,
+Mahony Kp = 0.7 / Ki = 0.002, Kalman Q_bias = 0.1, Q_acc = 0.05, R = 0.0006).
+Pure python, no ROS import.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from imu_driver.common.params import ParamError, ParamSpec, param
+
+__all__ = ["NmniParams", "MadgwickParams", "MahonyParams", "ComplementaryParams", "KalmanParams",
+           "CommonParams", "ImprovedParams", "NodeParams", "ALGORITHMS", "ALGORITHM_SPECS", "ParamError"]
+
+ALGORITHMS = ("madgwick", "mahony", "complementary", "kalman")
+
+
+@dataclass(frozen=True)
+class NmniParams(ParamSpec):
+    """NMNI (No Motion No Integration) gyro pre-processing, per axis."""
+    nmni_bias_samples: int = param(100, "N: start-up rest samples averaged into the gyro bias", unit="samples",
+                                   min=1, max=100000)
+    nmni_window: int = param(10, "n (= W): bias-removed samples whose max |ω| is the first threshold",
+                             unit="samples", min=1, max=100000)
+    nmni_ars: float = param(0.00875, "ARS: angular-rate sensitivity (1 LSB) bounding each threshold renovation",
+                            unit="deg/s", min=0.0, max=10.0)
+
+
+@dataclass(frozen=True)
+class MadgwickParams(ParamSpec):
+    beta: float = param(0.40, "Madgwick gradient-descent gain β", unit="rad/s", min=0.0, max=10.0)
+
+
+@dataclass(frozen=True)
+class MahonyParams(ParamSpec):
+    kp: float = param(0.7, "Mahony proportional gain Kp on e = a × d (+ m × b)", unit="rad/s", min=0.0, max=100.0)
+    ki: float = param(0.002, "Mahony integral gain Ki", unit="rad/s²", min=0.0, max=100.0)
+
+
+@dataclass(frozen=True)
+class ComplementaryParams(ParamSpec):
+    alpha: float = param(0.98, "complementary weight α of the gyro angle: θ = α·θ_gyro + (1 − α)·θ_acc",
+                         unit="1", min=0.0, max=1.0)
+
+
+@dataclass(frozen=True)
+class KalmanParams(ParamSpec):
+    """Per-axis Kalman filter on [θ, θ_bias]; Q = diag(Q_acc, Q_bias)·Δt, measurement noise R."""
+    Q_acc: float = param(0.05, "Kalman process noise of the angle (Q_acc, scaled by Δt)", unit="rad²/s",
+                         min=0.0, max=1e6)
+    Q_bias: float = param(0.1, "Kalman process noise of the gyro bias (Q_bias, scaled by Δt)", unit="rad²/s³",
+                          min=0.0, max=1e6)
+    R: float = param(0.0006, "Kalman measurement noise of the accelerometer angle", unit="rad²", min=1e-12,
+                     max=1e6)
+
+    @classmethod
+    def thesis(cls) -> "KalmanParams":
+        """The thesis preset Q_bias = 0.1, Q_acc = 0.05, R = 0.0006 (also the defaults)."""
+        return cls.from_dict(dict(Q_acc=0.05, Q_bias=0.1, R=0.0006))
+
+
+@dataclass(frozen=True)
+class ImprovedParams(ParamSpec):
+    """Extensions of the improved variant (only active with ``variant='improved'``)."""
+    rest_bias_tau: float = param(5.0, "improved: time constant of the gyro-bias re-estimation while all three "
+                                      "axes are stationary (0 = off)", unit="s", min=0.0, max=1e6)
+    rest_acc_gain: float = param(1.0, "improved: factor on the accelerometer gain while all axes are "
+                                      "stationary", unit="1", min=0.0, max=100.0)
+    motion_acc_gain: float = param(1.0, "improved: factor on the accelerometer gain while moving",
+                                   unit="1", min=0.0, max=100.0)
+
+
+@dataclass(frozen=True)
+class CommonParams(ParamSpec):
+    world_frame: str = param("ENU", "world frame of the output orientation", choices=("ENU", "NED", "NWU"))
+    variant: str = param("thesis", "'thesis' = the thesis algorithm; 'improved' = with the rest-phase "
+                                   "extensions of ImprovedParams", choices=("thesis", "improved"))
+
+
+ALGORITHM_SPECS = {
+    "madgwick": MadgwickParams,
+    "mahony": MahonyParams,
+    "complementary": ComplementaryParams,
+    "kalman": KalmanParams,
+}
+
+
+@dataclass(frozen=True)
+class NodeParams(ParamSpec):
+    """FusionNode-only parameters (the algorithm parameters come from the specs above)."""
+    algorithm: str = param("madgwick", "orientation filter", choices=ALGORITHMS, read_only=True)
+    nmni: bool = param(True, "apply NMNI gyro gating before the filter", read_only=True)
+    use_mag: bool = param(False, "fuse imu/mag (9D) when available", read_only=True)
+    constant_dt: float = param(0.0, "if > 0, use this Δt instead of header stamp differences", unit="s",
+                               min=0.0, max=10.0)
+    max_gap: float = param(1.0, "a stamp gap larger than this resets the filter", unit="s", min=0.0, max=1e6)
+    orientation_stddev: float = param(0.01, "stddev written to orientation_covariance (diagonal)", unit="rad",
+                                      min=0.0, max=10.0)
+    publish_tf: bool = param(False, "broadcast a TF world_frame_id -> child frame (needs tf2_msgs)",
+                             read_only=True)
+    reverse_tf: bool = param(False, "publish the inverse transform (sensor frame as parent)", read_only=True)
+    world_frame_id: str = param("odom", "frame_id of the world frame for TF", read_only=True)
+    stale_timeout: float = param(1.0, "diagnostics ERROR when no input for this long", unit="s", min=0.01,
+                                 max=1e6)
+    mag_timeout: float = param(1.0, "ignore a mag sample older than this", unit="s", min=0.0, max=1e6)
+
+
+def check_kw(spec_list, params: dict) -> dict:
+    """Split ``params`` over the given specs; raise ParamError naming an unknown parameter."""
+    known = {n: s for s in spec_list for n in s.names()}
+    for k in params:
+        if k not in known:
+            raise ParamError(k, "unknown parameter; known: " + ", ".join(known))
+    return {s.__name__: s.from_dict({k: v for k, v in params.items() if known[k] is s}) for s in spec_list}
