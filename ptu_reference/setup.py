@@ -13,6 +13,7 @@ os.chdir(HERE)  # colcon and pip both build from here; make relative data paths 
 PACKAGE = "ptu_reference"
 
 ENTRY_POINTS = [
+    "ptu-bench = ptu_reference.evaluation.cli:main",
 ]
 
 setup(
@@ -26,6 +27,8 @@ setup(
         ("share/" + PACKAGE + "/config", glob("config/*.yaml")),
     ],
     install_requires=["setuptools"],
+    # peers of the evaluation harness (versions pinned in ../requirements.txt)
+    extras_require={"bench": ["vqf", "imufusion"]},
     zip_safe=True,
     maintainer="IMU suite maintainers",
     maintainer_email="maintainers@example.org",

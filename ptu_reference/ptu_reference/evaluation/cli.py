@@ -1,0 +1,241 @@
+"""``ptu-bench``: BROAD benchmark, parameter tuning, BROAD -> MCAP conversion, batch throughput.
+
+Every failure is one line ``ptu-bench: error: ...`` on stderr and exit status 2 (never a traceback).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+
+PROG = "ptu-bench"
+
+
+class CliError(Exception):
+    pass
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, no usage dump
+        sys.stderr.write(f"{self.prog}: error: {message} (see --help)\n")
+        sys.exit(2)
+
+
+def _csv(s: str | None) -> list[str]:
+    return [x.strip() for x in (s or "").split(",") if x.strip()]
+
+
+def _modes(s: str) -> list[str]:
+    from .runner import MODES
+
+    ms = [m.lower() for m in _csv(s)] or list(MODES)
+    for m in ms:
+        if m not in MODES:
+            raise CliError(f"unknown mode {m!r}; allowed: {', '.join(MODES)}")
+    return ms
+
+
+def _trial_paths(data: str, names: list[str]) -> tuple[list[str], dict, list[str]]:
+    """Validated trial paths (each opened once, so a non-BROAD file fails here) + groups + group order."""
+    from .broad import BroadError, list_trials, load_groups, load_trial
+
+    if os.path.isfile(data):
+        paths, folder = [os.path.abspath(data)], os.path.dirname(os.path.abspath(data))
+    else:
+        paths, folder = list_trials(data), data
+    order, groups = load_groups(folder)
+    if names:
+        by = {os.path.splitext(os.path.basename(p))[0]: p for p in paths}
+        bad = [n for n in names if n not in by]
+        if bad:
+            raise BroadError(f"unknown trial {bad[0]!r} in {folder}; available: {', '.join(by)}")
+        paths = [by[n] for n in names]
+    tgroups = {}
+    for p in paths:
+        t = load_trial(p, groups)
+        tgroups[t.name] = t.groups
+    return paths, tgroups, order
+
+
+def _common(p):
+    from .broad import default_data_dir
+
+    p.add_argument("--data", default=default_data_dir(),
+                   help="BROAD folder (or one .hdf5 trial); default: %(default)s")
+    p.add_argument("--trials", default="", help="comma-separated trial names (default: all in the folder)")
+    p.add_argument("--head", type=float, default=None, metavar="S",
+                   help="use only the first S seconds of every trial (quick runs)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def _jobs(n: int | None) -> int:
+    if n is None or n <= 0:
+        return os.cpu_count() or 1
+    return n
+
+
+def cmd_broad(a) -> int:
+    from .report import group_tables, plot_group_bars, plot_trial_errors, summary_table
+    from .runner import json_results, resolve_algorithms, run_benchmark
+
+    algos = resolve_algorithms(_csv(a.algos))
+    modes = _modes(a.mode)
+    paths, tgroups, order = _trial_paths(a.data, _csv(a.trials))
+    results, errors, skipped = run_benchmark(paths, algos, modes, jobs=_jobs(a.jobs), keep_errors=bool(a.plots),
+                                             progress=not a.no_progress, head=a.head)
+    print(f"## BROAD benchmark: {len(paths)} trial(s), {len(results)} algorithm/mode run(s)\n")
+    print("Mean over trials (6D: constant heading offset removed; rest drift: |LSQ slope| of heading error "
+          "after the last movement).\n")
+    print(summary_table(results))
+    if skipped:
+        print("Not run (mode not supported): " + ", ".join(skipped) + "\n")
+    print("### Per-group means\n")
+    print(group_tables(results, tgroups, order))
+    if a.json:
+        os.makedirs(os.path.dirname(os.path.abspath(a.json)), exist_ok=True)
+        with open(a.json, "w") as f:
+            json.dump(json_results(results), f, indent=1, allow_nan=False)
+        print(f"JSON written to {a.json}")
+    if a.plots:
+        files = plot_trial_errors(errors, a.plots) + plot_group_bars(results, tgroups, a.plots, order)
+        print(f"{len(files)} plot(s) written to {a.plots}")
+    return 0
+
+
+def cmd_tune(a) -> int:
+    from .runner import resolve_algorithms
+    from .tune import default_grid, grid_points, grid_search, node_yaml, parse_grid
+
+    alg = resolve_algorithms([a.algo])[0]
+    mode = _modes(a.mode)
+    if len(mode) != 1:
+        raise CliError("tune takes exactly one --mode (6d or 9d)")
+    mode = mode[0]
+    grid = parse_grid(a.grid) or default_grid(alg)
+    points = grid_points(grid, alg)
+    if a.yaml and alg.kind != "project":
+        raise CliError(f"--yaml needs a project filter; {alg.name} is a peer")
+    paths, _, _ = _trial_paths(a.data, _csv(a.trials))
+    rows = grid_search(alg, paths, mode, points, jobs=_jobs(a.jobs), head=a.head, progress=not a.no_progress)
+    best = rows[0]
+    names = list(grid)
+    print(f"## Grid search {alg.name}/{mode}: {len(points)} parameter set(s) x {len(paths)} trial(s)\n")
+    print("| rank | " + " | ".join(names) + " | total RMSE [°] | heading [°] | inclination [°] | drift [°/min] |")
+    print("|---:|" + "---:|" * len(names) + "---:|---:|---:|---:|")
+    for r, row in enumerate(rows[: a.top], 1):
+        m = row["mean"]
+        print(f"| {r} | " + " | ".join(f"{row['params'][n]:g}" if isinstance(row['params'][n], float)
+                                      else str(row['params'][n]) for n in names)
+              + f" | {m['total_rmse_deg']:.3f} | {m['heading_rmse_deg']:.3f} | {m['inclination_rmse_deg']:.3f}"
+              f" | {m['rest_drift_deg_per_min']:.3f} |")
+    print(f"\nTAGP ({alg.name}/{mode}): " + ", ".join(f"{k}={v}" for k, v in best["params"].items())
+          + f"  (mean total RMSE {best['mean']['total_rmse_deg']:.3f}°)")
+    if a.json:
+        with open(a.json, "w") as f:
+            json.dump({"algorithm": alg.name, "mode": mode, "tagp": best["params"],
+                       "rows": [{"params": r["params"], "mean": r["mean"]} for r in rows]}, f, indent=1,
+                      default=float)
+        print(f"JSON written to {a.json}")
+    if a.yaml:
+        with open(a.yaml, "w") as f:
+            f.write(node_yaml(alg, best["params"], a.node_name, mode))
+        print(f"parameter file for {a.node_name} written to {a.yaml}")
+    return 0
+
+
+def cmd_convert(a) -> int:
+    from .broad import BroadError, load_trial
+    from .convert import convert_trial
+
+    src = a.trial
+    if not os.path.isfile(src):
+        cand = os.path.join(a.data, src if src.endswith(".hdf5") else src + ".hdf5")
+        if not os.path.isfile(cand):
+            raise BroadError(f"trial not found: {src} (nor {cand})")
+        src = cand
+    t = load_trial(src)
+    if a.head:
+        t = t.head(a.head)
+    if os.path.exists(a.out):
+        raise CliError(f"{a.out} exists already, not overwriting")
+    r = convert_trial(t, a.out, frame_id=a.frame_id, start=a.start)
+    print(f"{t.name}: {r.imu} imu/data_raw + {r.mag} imu/mag + {r.reference} reference/orientation messages "
+          f"({r.reference_skipped_nan} NaN references skipped), {r.duration:.1f} s at {t.rate:.3f} Hz -> {a.out}")
+    return 0
+
+
+def cmd_throughput(a) -> int:
+    from .throughput import run_throughput
+
+    print(run_throughput(data=a.data, trial=a.trial_name, seconds=a.seconds, repeat=a.repeat,
+                         algos=_csv(a.algos)))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog=PROG, description="IMU suite evaluation harness (BROAD benchmark, tuning, bags, speed)")
+    sub = p.add_subparsers(dest="cmd", metavar="{broad,tune,convert,throughput}", parser_class=_Parser)
+    sub.required = True
+
+    b = sub.add_parser("broad", help="BROAD benchmark of the project filters and the peers")
+    _common(b)
+    b.add_argument("--algos", default="", help="comma-separated algorithm names (default: all available)")
+    b.add_argument("--mode", default="6d,9d", help="comma-separated modes: 6d, 9d (default: both)")
+    b.add_argument("--json", default=None, metavar="FILE", help="write results JSON here")
+    b.add_argument("--plots", default=None, metavar="DIR", help="write PNG plots here")
+    b.add_argument("--jobs", type=int, default=1, metavar="N", help="parallel worker processes (0 = all cores)")
+    b.set_defaults(fn=cmd_broad)
+
+    t = sub.add_parser("tune", help="grid search -> TAGP (lowest mean total RMSE) + node parameter YAML")
+    _common(t)
+    t.add_argument("--algo", required=True, help="algorithm name (see `ptu-bench broad --algos`)")
+    t.add_argument("--mode", default="6d", help="6d or 9d (default 6d)")
+    t.add_argument("--grid", action="append", default=[], metavar="NAME=VALUES",
+                   help="NAME=v1,v2,... or NAME=lo:hi:n[:log]; repeat per parameter (default: built-in grid)")
+    t.add_argument("--jobs", type=int, default=0, metavar="N", help="worker processes (default 0 = all cores)")
+    t.add_argument("--top", type=int, default=10, help="rows of the ranking to print")
+    t.add_argument("--yaml", default=None, metavar="FILE", help="write the TAGP as a FusionNode parameter file")
+    t.add_argument("--node-name", default="fusion", help="node name key of the YAML (default: fusion)")
+    t.add_argument("--json", default=None, metavar="FILE", help="write the ranking JSON here")
+    t.set_defaults(fn=cmd_tune)
+
+    c = sub.add_parser("convert", help="BROAD trial -> MCAP rosbag2 (imu/data_raw, imu/mag, reference)")
+    from .broad import default_data_dir
+
+    c.add_argument("trial", help="trial .hdf5 path or trial name inside --data")
+    c.add_argument("out", help="output bag directory (must not exist)")
+    c.add_argument("--data", default=default_data_dir(), help="BROAD folder for trial names")
+    c.add_argument("--head", type=float, default=None, metavar="S", help="only the first S seconds")
+    c.add_argument("--frame-id", default="imu_link", help="header frame_id of the IMU messages")
+    c.add_argument("--start", type=float, default=1000.0, help="stamp of the first sample [s]")
+    c.set_defaults(fn=cmd_convert)
+
+    h = sub.add_parser("throughput", help="batch samples/s of every filter vs VQF in the same run")
+    h.add_argument("--data", default=default_data_dir())
+    h.add_argument("--trial-name", default=None, help="trial used as input (default: the first)")
+    h.add_argument("--seconds", type=float, default=None, help="input length (default: the whole trial)")
+    h.add_argument("--repeat", type=int, default=3, help="best of N timings")
+    h.add_argument("--algos", default="", help="comma-separated algorithm names (default: all)")
+    h.set_defaults(fn=cmd_throughput)
+    return p
+
+
+def main(argv=None) -> int:
+    from .broad import BroadError
+
+    parser = build_parser()
+    a = parser.parse_args(argv)
+    try:
+        return int(a.fn(a) or 0)
+    except (CliError, BroadError, ValueError, RuntimeError, OSError) as e:
+        msg = " ".join(str(e).split()) or e.__class__.__name__
+        sys.stderr.write(f"{PROG}: error: {msg}\n")
+        return 2
+    except KeyboardInterrupt:
+        sys.stderr.write(f"{PROG}: error: interrupted\n")
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
