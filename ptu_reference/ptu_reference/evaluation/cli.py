@@ -228,6 +228,12 @@ def main(argv=None) -> int:
     a = parser.parse_args(argv)
     try:
         return int(a.fn(a) or 0)
+    except BrokenPipeError:  # e.g. `ptu-bench broad | head`
+        try:
+            sys.stdout = open(os.devnull, "w")
+        except OSError:
+            pass
+        return 0
     except (CliError, BroadError, ValueError, RuntimeError, OSError) as e:
         msg = " ".join(str(e).split()) or e.__class__.__name__
         sys.stderr.write(f"{PROG}: error: {msg}\n")

@@ -75,7 +75,7 @@ def _project_specs() -> list[tuple[str, dict, tuple, str]]:
         return [(n, dict(kw), tuple(m), d) for n, kw, m, d in _v]
     out = []
     for alg in ALGORITHMS:
-        modes = MODES if alg in ("madgwick", "mahony") else ("6d",)
+        modes = MODES  # every kernel fuses the magnetometer when given one
         out.append((alg, dict(algorithm=alg, nmni=False), modes, f"{alg}, plain"))
         out.append((f"nmni_{alg}", dict(algorithm=alg, nmni=True), modes, f"{alg} with NMNI gyro gating"))
         out.append((f"nmni_{alg}_improved", dict(algorithm=alg, nmni=True, variant="improved"), modes,
