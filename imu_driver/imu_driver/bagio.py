@@ -17,7 +17,8 @@ API summary::
   A missing / empty / non-MCAP file raises :class:`BagError` (one-line message).
 * The writer chunks are flushed to disk every ``flush_period_s`` of wall time (and on ``flush()``),
   so a crash loses at most that much; ``close()`` writes the summary and ``metadata.yaml``.
-* Output is byte-for-byte deterministic for the same messages (no wall-clock time in the file).
+* With ``canonical=True`` the output is byte-for-byte deterministic for the same messages (no wall-clock
+  time in the file; CDR padding zeroed by re-encoding through the rosbags typestore).
 * ``read_arrays`` converts the suite's message types to numpy (see :func:`message_to_arrays`); this is the
   offline replay mode: feed the arrays straight into the pure cores, without DDS.
 """
@@ -95,8 +96,8 @@ class BagWriter:
     ``path`` is the bag directory to create (must not exist; ``overwrite=True`` removes an old one).
     """
 
-    def __init__(self, path: str | os.PathLike, *, overwrite: bool = False, flush_period_s: float = 0.5,
-                 compress: bool = False):
+    def __init__(self, path: str | os.PathLike, *, overwrite: bool = False, flush_period_s: float | None = 0.5,
+                 compress: bool = False, canonical: bool = False):
         from rosbags.rosbag2 import StoragePlugin, Writer
         from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
         self.path = Path(path)
@@ -117,6 +118,9 @@ class BagWriter:
         self._last_flush = time.monotonic()
         self.closed = False
         self._ser = None
+        # rclpy's CDR leaves alignment padding bytes uninitialised; canonical=True re-encodes every message
+        # through the rosbags typestore (zero padding) so equal messages give equal bytes (bit-for-bit bags)
+        self.canonical = canonical
 
     @property
     def mcap_path(self) -> Path:
@@ -147,6 +151,10 @@ class BagWriter:
                 from rclpy.serialization import serialize_message
                 self._ser = serialize_message
             data = self._ser(msg)
+            if self.canonical:
+                ts = _typestore()
+                mt = self._types[topic]
+                data = bytes(ts.serialize_cdr(ts.deserialize_cdr(data, mt), mt))
         self._w.write(self._conns[topic], int(t_ns), data)
         self.counts[topic] += 1
         if self.flush_period_s is not None and time.monotonic() - self._last_flush > self.flush_period_s:

@@ -64,8 +64,8 @@ def test_opens_in_rosbags_reader(tmp_path):
 
 def test_deterministic_bytes(tmp_path):
     msgs = _messages(100)
-    a = _write(tmp_path / "a" / "bag", msgs)
-    b = _write(tmp_path / "b" / "bag", msgs)
+    a = _write(tmp_path / "a" / "bag", msgs, canonical=True)
+    b = _write(tmp_path / "b" / "bag", msgs, canonical=True)
     assert (a / "bag.mcap").read_bytes() == (b / "bag.mcap").read_bytes()
     assert (a / "metadata.yaml").read_bytes() == (b / "metadata.yaml").read_bytes()
 
