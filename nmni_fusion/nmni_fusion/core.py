@@ -125,11 +125,12 @@ class OrientationFilter:
         self.config = new
 
     # ---- state ---------------------------------------------------------------------------------------
-    def reset(self) -> None:
-        """Forget orientation and NMNI state (the next sample re-initialises from accel and a new bias
-        calibration starts)."""
+    def reset(self, recalibrate: bool = True) -> None:
+        """Forget the orientation (the next sample re-initialises from accel (+ mag)); with
+        ``recalibrate`` also the NMNI bias/threshold (a new start-up calibration follows)."""
         self.st[:] = 0.0
-        self.nm[:] = 0.0
+        if recalibrate:
+            self.nm[:] = 0.0
 
     def restart_calibration(self) -> None:
         """Start a new NMNI start-up bias calibration (N rest samples, then n threshold samples)."""

@@ -1,0 +1,55 @@
+# generated from nmni_fusion.node.config_yaml() (NodeParams, CommonParams, NmniParams, ImprovedParams, MadgwickParams, MahonyParams, ComplementaryParams, KalmanParams); do not edit by hand
+/**:
+  ros__parameters:
+    # orientation filter; one of 'madgwick', 'mahony', 'complementary', 'kalman'; read-only
+    algorithm: "madgwick"
+    # apply NMNI gyro gating before the filter; any; read-only
+    nmni: true
+    # fuse imu/mag (9D) when available; any; read-only
+    use_mag: false
+    # if > 0, use this Δt instead of header stamp differences [s]; [0, 10]
+    constant_dt: 0.0
+    # a stamp gap larger than this resets the filter [s]; [0, 1e+06]
+    max_gap: 1.0
+    # stddev written to orientation_covariance (diagonal) [rad]; [0, 10]
+    orientation_stddev: 0.01
+    # broadcast a TF world_frame_id -> child frame (needs tf2_msgs); any; read-only
+    publish_tf: false
+    # publish the inverse transform (sensor frame as parent); any; read-only
+    reverse_tf: false
+    # frame_id of the world frame for TF; any; read-only
+    world_frame_id: "odom"
+    # diagnostics ERROR when no input for this long [s]; [0.01, 1e+06]
+    stale_timeout: 1.0
+    # ignore a mag sample older than this [s]; [0, 1e+06]
+    mag_timeout: 1.0
+    # world frame of the output orientation; one of 'ENU', 'NED', 'NWU'
+    world_frame: "ENU"
+    # 'thesis' = the thesis algorithm; 'improved' = with the rest-phase extensions of ImprovedParams; one of 'thesis', 'improved'
+    variant: "thesis"
+    # N: start-up rest samples averaged into the gyro bias [samples]; [1, 100000]
+    nmni_bias_samples: 100
+    # n (= W): bias-removed samples whose max |ω| is the first threshold [samples]; [1, 100000]
+    nmni_window: 10
+    # ARS: angular-rate sensitivity (1 LSB) bounding each threshold renovation [deg/s]; [0, 10]
+    nmni_ars: 0.00875
+    # improved: time constant of the gyro-bias re-estimation while all three axes are stationary (0 = off) [s]; [0, 1e+06]
+    rest_bias_tau: 5.0
+    # improved: factor on the accelerometer gain while all axes are stationary [1]; [0, 100]
+    rest_acc_gain: 1.0
+    # improved: factor on the accelerometer gain while moving [1]; [0, 100]
+    motion_acc_gain: 1.0
+    # Madgwick gradient-descent gain β [rad/s]; [0, 10]
+    beta: 0.4
+    # Mahony proportional gain Kp on e = a × d (+ m × b) [rad/s]; [0, 100]
+    kp: 0.7
+    # Mahony integral gain Ki [rad/s²]; [0, 100]
+    ki: 0.002
+    # complementary weight α of the gyro angle: θ = α·θ_gyro + (1 − α)·θ_acc [1]; [0, 1]
+    alpha: 0.98
+    # Kalman process noise of the angle (Q_acc, scaled by Δt) [rad²/s]; [0, 1e+06]
+    Q_acc: 0.05
+    # Kalman process noise of the gyro bias (Q_bias, scaled by Δt) [rad²/s³]; [0, 1e+06]
+    Q_bias: 0.1
+    # Kalman measurement noise of the accelerometer angle [rad²]; [1e-12, 1e+06]
+    R: 0.0006

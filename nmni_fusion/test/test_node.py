@@ -1,0 +1,137 @@
+"""In-process FusionNode test: simulated LSM9DS1 data_raw in, imu/data + imu/rpy out; bad inputs are each
+skipped and counted (never a NaN); resets on backwards stamps and gaps; parameters; Trigger; diagnostics."""
+import math
+import time
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
+from geometry_msgs.msg import Vector3Stamped  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from rclpy.qos import qos_profile_sensor_data  # noqa: E402
+from sensor_msgs.msg import Imu  # noqa: E402
+from std_srvs.srv import Trigger  # noqa: E402
+
+from imu_driver.common.msg_conv import make_imu, msg_to_quat, ns_to_stamp  # noqa: E402
+from imu_driver.common.quaternion import quat_angle, quat_conj, quat_from_rpy, quat_mul  # noqa: E402
+from imu_driver.common.ros_testing import ros_context, spin_until  # noqa: E402
+from imu_driver.sim import ErrorParams, simulate  # noqa: E402
+from nmni_fusion.node import FusionNode  # noqa: E402
+
+RATE = 119.0
+
+
+def _sim(n=200):
+    t = np.arange(n) / RATE
+    q = np.tile(quat_from_rpy(0.2, -0.1, 0.0), (n, 1))
+    traj = SimpleNamespace(t=t, q=q, omega=np.zeros((n, 3)), temperature=np.full(n, 25.0))
+    return simulate(traj, "lsm9ds1", errors=ErrorParams(seed=4, gyro_bias=[0.01, -0.02, 0.03])), q[0]
+
+
+def test_fusion_node_end_to_end():
+    res, q_true = _sim()
+    with ros_context() as ctx:
+        node = FusionNode("nmni_madgwick", context=ctx, parameter_overrides=[
+            Parameter("algorithm", value="madgwick"), Parameter("nmni", value=True),
+            Parameter("stale_timeout", value=0.3)])
+        feeder = rclpy.create_node("feeder", context=ctx)
+        pub = feeder.create_publisher(Imu, "imu/data_raw", qos_profile_sensor_data)
+        got, rpys, diags = [], [], []
+        feeder.create_subscription(Imu, "imu/data", got.append, 50)
+        feeder.create_subscription(Vector3Stamped, "imu/rpy", rpys.append, 50)
+        feeder.create_subscription(DiagnosticArray, "/diagnostics", diags.append, 10)
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(node)
+        ex.add_node(feeder)
+        assert spin_until(ex, lambda: pub.get_subscription_count() > 0 and
+                          feeder.count_publishers("imu/data") > 0, 5.0)
+
+        def send(i, gyr=None, acc=None, stamp_ns=None, expect_out=True):
+            before_rx, before_out = node.counts["received"], len(got)
+            msg = make_imu(ns_to_stamp(int(res.t_ns[i]) if stamp_ns is None else stamp_ns), "imu_link",
+                           res.gyr[i] if gyr is None else gyr, res.acc[i] if acc is None else acc)
+            # the subscription is best effort: resend until the node has it
+            for _ in range(20):
+                pub.publish(msg)
+                if spin_until(ex, lambda: node.counts["received"] > before_rx, 0.5):
+                    break
+            assert node.counts["received"] == before_rx + 1
+            if expect_out:
+                assert spin_until(ex, lambda: len(got) > before_out, 2.0)
+
+        for i in range(150):
+            send(i)
+        assert node.counts["published"] == 150 and node.counts["skipped"] == 0
+        assert not node.filter.calibrating
+        q = msg_to_quat(got[-1].orientation)
+        assert math.degrees(quat_angle(quat_mul(q, quat_conj(q_true)))) < 1.0
+        assert np.allclose(got[-1].orientation_covariance[0], 0.01 ** 2)
+        assert abs(rpys[-1].vector.x - 0.2) < 0.02 and abs(rpys[-1].vector.y + 0.1) < 0.02
+        # the NMNI bias is the mean of the first N samples
+        assert np.allclose(node.filter.bias, res.gyr[:100].mean(axis=0))
+
+        # bad inputs: each skipped and counted, nothing published for them
+        pub_before = node.counts["published"]
+        send(150, gyr=[math.nan, 0.0, 0.0], expect_out=False)
+        send(151, acc=[0.0, math.inf, 9.8], expect_out=False)
+        send(152, acc=[0.0, 0.0, 0.0], expect_out=False)
+        assert spin_until(ex, lambda: False, 0.1) is False
+        assert node.counts["skipped_nonfinite"] == 2 and node.counts["skipped_zero_norm"] == 1
+        assert node.counts["published"] == pub_before
+        # backwards stamp -> reset, counted, output still valid
+        send(153, stamp_ns=int(res.t_ns[10]))
+        assert node.counts["resets_backwards"] == 1
+        # a large gap -> reset
+        base = int(res.t_ns[10]) + int(5e9)
+        send(154, stamp_ns=base)
+        assert node.counts["resets_gap"] == 1 and node.counts["resets"] == 2
+        for i in range(155, 170):
+            send(i, stamp_ns=base + int((i - 154) * 1e9 / RATE))
+        assert node.counts["resets"] == 2
+        assert all(np.all(np.isfinite(msg_to_quat(m.orientation))) for m in got)
+        assert all(np.isfinite([m.vector.x, m.vector.y, m.vector.z]).all() for m in rpys)
+        q = msg_to_quat(got[-1].orientation)
+        assert math.degrees(quat_angle(quat_mul(q, quat_conj(q_true)))) < 1.0
+
+        # WARN while samples are being skipped, with the per-axis NMNI state in the values
+        level, text, kv = node._status()[0][1:]
+        assert level == 1 and "skipping" in text
+        assert kv["skipped"] == 3 and kv["resets"] == 2 and kv["z_state"] in ("stationary", "moving")
+        assert math.isclose(kv["z_omega_bias_rad_s"], float(node.filter.bias[2]))
+        assert spin_until(ex, lambda: any(s.name.startswith("nmni_madgwick") for d in diags for s in d.status),
+                          2.5)
+        keys = {v.key for d in diags for s in d.status for v in s.values}
+        assert {"input_rate_hz", "x_omega_th_rad_s", "y_omega_bias_rad_s", "skipped", "resets"} <= keys
+
+        # parameters: gains at run time via the post-set callback, ranges and read-only enforced
+        assert node.set_parameters([Parameter("beta", value=0.1)])[0].successful
+        assert node.filter.config.fp[0] == 0.1
+        r = node.set_parameters([Parameter("beta", value=-1.0)])[0]
+        assert not r.successful and "beta" in r.reason
+        assert not node.set_parameters([Parameter("algorithm", value="mahony")])[0].successful
+        assert node.set_parameters([Parameter("nmni_ars", value=0.0175)])[0].successful
+        assert math.isclose(node.filter.config.fp[6], math.radians(0.0175))
+
+        # Trigger restarts the bias calibration
+        cli = feeder.create_client(Trigger, "/nmni_madgwick/restart_bias_calibration")
+        assert spin_until(ex, cli.service_is_ready, 5.0)
+        fut = cli.call_async(Trigger.Request())
+        assert spin_until(ex, fut.done, 5.0) and fut.result().success
+        assert node.filter.calibrating
+
+        # stale input -> ERROR
+        time.sleep(0.35)
+        assert node._status()[0][1] == 2
+        ex.shutdown()
+        node.destroy_node()
+        feeder.destroy_node()
+
+
+def test_bad_start_parameter_is_rejected_with_its_name():
+    with ros_context() as ctx:
+        with pytest.raises(ValueError, match="world_frame"):
+            FusionNode("bad", context=ctx, parameter_overrides=[Parameter("world_frame", value="XYZ")])
