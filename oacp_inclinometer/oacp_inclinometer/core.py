@@ -1,0 +1,288 @@
+"""The inclinometer core: temperature compensation -> LP -> tilt (formula or LUT) -> OACP, fusion,
+Kalman_acc and Kalman (with gyro).  Pure numpy/numba, no ROS.
+
+One object, two entry points over the same kernels and the same state::
+
+    inc = Inclinometer(InclinometerParams(), calibration=None)
+    r = inc.process(t, acc, temperature=None, gyr=None)   # arrays: t (N,) s, acc (N,3) m/s² REP-103
+    r.angles['oacp'] -> (N, 2) [roll, pitch] rad (NaN on skipped rows), r.accepted (N,) bool
+    out = inc.update(t, acc, temperature, gyr)           # one sample -> {'lp': (roll, pitch), ...} or None
+
+Calling ``update`` N times gives the same numbers as one ``process`` over the N samples.
+
+Filters (angles in rad; channels X = a_y/g, Y = a_x/g, Z = a_z/g, see :mod:`oacp_inclinometer.tilt`):
+
+* ``lp``: tilt of the LP-filtered channels.
+* ``oacp``: roll recomputed from the LP channels only when ΔY < ΔY_th, pitch only when ΔX < ΔX_th,
+  otherwise held; thresholds adapt per window (:func:`oacp_inclinometer.kernels.oacp_kernel`).
+* ``fusion``: β·OACP + (1 − β)·LP per axis.
+* ``kalman_acc`` (no gyro): the per-axis angle+bias Kalman filter of :mod:`nmni_fusion.kalman` with the
+  *OACP angle increment* as the prediction input, ``u[n] = (θ_OACP[n] − θ_OACP[n−1])/Δt``, and the LP
+  angle as the measurement, ``z[n] = θ_LP[n]``.  While OACP holds (vibration) the prediction stands
+  still and the filter smooths the LP angle; during genuine motion OACP moves and the prediction follows.
+* ``kalman`` (gyro): the same filter with the gyro Euler rates (roll' = ωx + sinφ·tanθ·ωy + cosφ·tanθ·ωz,
+  pitch' = cosφ·ωy − sinφ·ωz, at the LP angles) as input and the LP angle as measurement.
+
+Skipped samples (counted in :attr:`Inclinometer.counters`): non-finite acceleration / gyro / stamp,
+| |a| − 1 g | > ``acc_norm_tolerance``, a stamp not later than the last accepted one.  A gap longer than
+``max_gap`` resets the filter states (the adaptive thresholds are kept).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from nmni_fusion.kernels import kalman_batch_kernel
+
+from .calibration import Lut, TemperatureModel
+from .kernels import LP_STATE, OACP_STATE, lp_kernel, oacp_kernel
+from .params import FILTERS, InclinometerParams
+from .store import Calibration
+from .tilt import channels_from_acc, tilt
+
+__all__ = ["Inclinometer", "InclinometerResult", "FILTERS"]
+
+MG = 1e-3  # g per mg
+_VIB_TAU = 1.0  # s, time constant of the vibration-level RMS
+
+
+@dataclass
+class InclinometerResult:
+    t: np.ndarray
+    accepted: np.ndarray
+    angles: dict = field(default_factory=dict)      # filter -> (N, 2) rad
+    thresholds_mg: np.ndarray | None = None          # (N, 2) [ΔX_th, ΔY_th] in force
+    lp: np.ndarray | None = None                     # (N, 3) LP channels (g)
+    vibration_mg: np.ndarray | None = None           # (N, 3) RMS of raw − LP per channel (mg)
+
+
+class _Kalman2:
+    """Roll and pitch angle+bias filters driven through nmni_fusion's kernel (state carried)."""
+
+    def __init__(self):
+        self.state = np.zeros((2, 6))
+        self.init = [False, False]
+
+    def reset(self):
+        self.state[:] = 0.0
+        self.init = [False, False]
+
+    def run(self, z, u, dt, p):
+        out = np.empty_like(z)
+        bias = np.empty(z.shape[0])
+        for k in range(2):
+            s = self.state[k]
+            zk = np.ascontiguousarray(z[:, k])
+            uk = np.ascontiguousarray(u[:, k])
+            th = np.empty(z.shape[0])
+            kalman_batch_kernel(s, zk, uk, dt, p.Q_acc, p.Q_bias, p.R, self.init[k], th, bias)
+            if z.shape[0]:
+                self.init[k] = True
+            out[:, k] = th
+        return out
+
+
+class Inclinometer:
+    """See the module docstring.  ``calibration`` brings the LUT and the temperature model."""
+
+    def __init__(self, params: InclinometerParams | None = None, calibration: Calibration | None = None, *,
+                 lut_method: str = "linear", temperature_compensation: bool = True, **overrides):
+        p = params if params is not None else InclinometerParams()
+        if overrides:
+            p = p.replace(**overrides)
+        self.params = p
+        self.calibration = calibration
+        self.lut: Lut | None = calibration.lut if calibration is not None else None
+        self.temp_model: TemperatureModel = (calibration.temperature if calibration is not None
+                                             else TemperatureModel())
+        if lut_method not in ("linear", "midpoint"):
+            raise ValueError(f"lut_method {lut_method!r} not allowed; allowed: 'linear', 'midpoint'")
+        self.lut_method = lut_method
+        self.temperature_compensation = bool(temperature_compensation)
+        self.th = np.array([p.oacp_dx_th, p.oacp_dy_th]) * MG
+        self.counters = {"accepted": 0, "nonfinite": 0, "norm": 0, "non_monotonic": 0, "resets": 0}
+        self.threshold_updates = 0
+        self.reset()
+
+    # ---- state ----------------------------------------------------------------------------------------
+    def reset(self) -> None:
+        """Reset the filter states (keeps the adaptive thresholds and the counters)."""
+        self.lp_state = np.zeros(LP_STATE)
+        self.vib_state = np.zeros(LP_STATE)
+        if hasattr(self, "oacp_state"):
+            self.threshold_updates += int(self.oacp_state[9])
+        self.oacp_state = np.zeros(OACP_STATE)
+        self.oacp_last = np.zeros(2)
+        self.kacc = _Kalman2()
+        self.kgyr = _Kalman2()
+        self.t_last: float | None = None
+        self.temp_last = np.nan
+
+    def set_params(self, params: InclinometerParams) -> None:
+        """Run-time change (β, thresholds, LP, Kalman noises...); a changed ``oacp_dx_th`` / ``oacp_dy_th``
+        overwrites the current adaptive threshold of that axis."""
+        old = self.params
+        if params.oacp_dx_th != old.oacp_dx_th:
+            self.th[0] = params.oacp_dx_th * MG
+        if params.oacp_dy_th != old.oacp_dy_th:
+            self.th[1] = params.oacp_dy_th * MG
+        self.params = params
+
+    @property
+    def thresholds_mg(self) -> tuple[float, float]:
+        return float(self.th[0] / MG), float(self.th[1] / MG)
+
+    @property
+    def skipped(self) -> int:
+        c = self.counters
+        return c["nonfinite"] + c["norm"] + c["non_monotonic"]
+
+    @property
+    def vibration_mg(self) -> np.ndarray:
+        return np.sqrt(np.maximum(self.vib_state[1:4], 0.0)) / MG
+
+    @property
+    def n_threshold_updates(self) -> int:
+        return self.threshold_updates + int(self.oacp_state[9])
+
+    # ---- tilt -----------------------------------------------------------------------------------------
+    def angles_from_lp(self, ch_lp: np.ndarray):
+        """(roll, pitch) rad of LP channels: the LUT when calibrated, else the tilt formula."""
+        if self.lut is not None:
+            return self.lut.angles(ch_lp, self.lut_method)
+        return tilt(ch_lp, self.params.tilt_formula)
+
+    # ---- input checks ---------------------------------------------------------------------------------
+    def _accept(self, t, ch, gyr):
+        finite = np.isfinite(t) & np.all(np.isfinite(ch), axis=1)
+        if gyr is not None:
+            finite &= np.all(np.isfinite(gyr), axis=1)
+        norm = np.linalg.norm(np.where(np.isfinite(ch), ch, 0.0), axis=1)
+        norm_ok = np.abs(norm - 1.0) <= self.params.acc_norm_tolerance
+        ok = finite & norm_ok
+        prev = -np.inf if self.t_last is None else self.t_last
+        tt = np.where(ok, t, -np.inf)
+        cm = np.maximum.accumulate(np.r_[prev, tt])[:-1]
+        mono = t > cm
+        acc = ok & mono
+        self.counters["nonfinite"] += int(np.count_nonzero(~finite))
+        self.counters["norm"] += int(np.count_nonzero(finite & ~norm_ok))
+        self.counters["non_monotonic"] += int(np.count_nonzero(ok & ~mono))
+        self.counters["accepted"] += int(np.count_nonzero(acc))
+        return acc
+
+    # ---- processing -----------------------------------------------------------------------------------
+    def process(self, t, acc, temperature=None, gyr=None) -> InclinometerResult:
+        """Arrays: ``t`` (N,) s, ``acc`` (N,3) m/s² (REP-103 sensor frame), ``temperature`` (N,) °C or None
+        (NaN = no new reading), ``gyr`` (N,3) rad/s or None (no Kalman output)."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        n = t.size
+        ch_raw = channels_from_acc(np.asarray(acc, dtype=float).reshape(n, 3), self.params.gravity)
+        g = None if gyr is None else np.asarray(gyr, dtype=float).reshape(n, 3)
+        temp = np.full(n, np.nan) if temperature is None else np.atleast_1d(np.asarray(temperature, float))
+        names = [f for f in FILTERS if f != "kalman" or g is not None]
+        res = InclinometerResult(t=t, accepted=np.zeros(n, bool),
+                                 angles={f: np.full((n, 2), np.nan) for f in names},
+                                 thresholds_mg=np.full((n, 2), np.nan), lp=np.full((n, 3), np.nan),
+                                 vibration_mg=np.full((n, 3), np.nan))
+        if n == 0:
+            return res
+        ok = self._accept(t, ch_raw, g)
+        res.accepted = ok
+        idx = np.flatnonzero(ok)
+        if idx.size == 0:
+            return res
+        # split at gaps > max_gap (and at a gap from the previous call)
+        tt = t[idx]
+        prev = self.t_last
+        gaps = np.diff(np.r_[tt[0] if prev is None else prev, tt]) > self.params.max_gap
+        cuts = np.flatnonzero(gaps)
+        seg_bounds = np.r_[0, cuts, idx.size]
+        for a, b in zip(seg_bounds[:-1], seg_bounds[1:]):
+            if b <= a:
+                continue
+            if gaps[a]:
+                self.counters["resets"] += 1
+                self.reset()
+            sl = idx[a:b]
+            self._run(sl, t, ch_raw, temp, g, res)
+        return res
+
+    def _run(self, sl, t, ch_raw, temp, g, res):
+        p = self.params
+        ts = t[sl]
+        dt = np.diff(np.r_[ts[0] if self.t_last is None else self.t_last, ts])
+        # temperature: forward-fill the latest reading
+        tp = temp[sl].copy()
+        if np.isnan(tp[0]):
+            tp[0] = self.temp_last
+        if np.any(np.isnan(tp)):
+            good = np.flatnonzero(~np.isnan(tp))
+            fill = np.maximum.accumulate(np.where(np.isnan(tp), -1, np.arange(tp.size)))
+            tp = np.where(fill >= 0, tp[np.maximum(fill, 0)], np.nan) if good.size else tp
+        self.temp_last = float(tp[-1])
+        ch = ch_raw[sl]
+        if self.temperature_compensation and self.temp_model.model != "none":
+            ch = ch - self.temp_model.bias(tp)
+        # LP
+        if p.lp_mode == "alpha":
+            alpha = np.full(ts.size, p.lp_alpha)
+        else:
+            tau = 1.0 / p.lp_f_cut
+            alpha = tau / (tau + np.maximum(dt, 0.0))
+        lp = np.empty_like(ch)
+        lp_kernel(np.ascontiguousarray(ch), alpha, self.lp_state, lp)
+        # vibration level: exponential mean of (raw − LP)² with a 1 s time constant
+        resid = (ch - lp) ** 2
+        va = np.exp(-np.maximum(dt, 0.0) / _VIB_TAU)
+        vib = np.empty_like(resid)
+        lp_kernel(np.ascontiguousarray(resid), va, self.vib_state, vib)
+        roll_lp, pitch_lp = self.angles_from_lp(lp)
+        ang_lp = np.column_stack([roll_lp, pitch_lp])
+        # OACP
+        m = ts.size
+        upd_r = np.zeros(m, np.bool_)
+        upd_p = np.zeros(m, np.bool_)
+        th_out = np.empty((m, 2))
+        prev_oacp = self.oacp_last.copy()
+        had = self.oacp_state[0] != 0.0
+        oacp_kernel(np.ascontiguousarray(lp[:, 0]), np.ascontiguousarray(lp[:, 1]), ts, self.th, self.oacp_state,
+                    p.oacp_th_step * MG, p.oacp_th_min * MG, p.oacp_th_max * MG, p.oacp_window,
+                    p.oacp_count_fraction, p.oacp_adaptive, p.oacp_delta == "signed", upd_r, upd_p, th_out)
+        ang_o = np.empty((m, 2))
+        for k, upd in enumerate((upd_r, upd_p)):
+            last = np.maximum.accumulate(np.where(upd, np.arange(m), -1))
+            ang_o[:, k] = np.where(last >= 0, ang_lp[np.maximum(last, 0), k], self.oacp_last[k])
+        self.oacp_last = ang_o[-1].copy()
+        fus = p.fusion_beta * ang_o + (1.0 - p.fusion_beta) * ang_lp
+        # Kalman_acc: OACP increments drive the prediction, LP angle is the measurement
+        d_o = np.diff(np.vstack([prev_oacp if had else ang_o[:1], ang_o]), axis=0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            u = np.where(dt[:, None] > 0, d_o / np.where(dt > 0, dt, 1.0)[:, None], 0.0)
+        dtc = np.ascontiguousarray(np.maximum(dt, 0.0))
+        kacc = self.kacc.run(ang_lp, u, dtc, p)
+        out = res.angles
+        out["lp"][sl] = ang_lp
+        out["oacp"][sl] = ang_o
+        out["fusion"][sl] = fus
+        out["kalman_acc"][sl] = kacc
+        if g is not None:
+            gs = g[sl]
+            phi, th = ang_lp[:, 0], np.clip(ang_lp[:, 1], -np.radians(89.0), np.radians(89.0))
+            rr = gs[:, 0] + np.sin(phi) * np.tan(th) * gs[:, 1] + np.cos(phi) * np.tan(th) * gs[:, 2]
+            pr = np.cos(phi) * gs[:, 1] - np.sin(phi) * gs[:, 2]
+            out["kalman"][sl] = self.kgyr.run(ang_lp, np.column_stack([rr, pr]), dtc, p)
+        res.thresholds_mg[sl] = th_out / MG
+        res.lp[sl] = lp
+        res.vibration_mg[sl] = np.sqrt(np.maximum(vib, 0.0)) / MG
+        self.t_last = float(ts[-1])
+
+    def update(self, t: float, acc, temperature: float | None = None, gyr=None) -> dict | None:
+        """One sample; returns ``{filter: (roll, pitch)}`` (rad) or None when the sample was skipped."""
+        r = self.process(np.array([t], float), np.asarray(acc, float).reshape(1, 3),
+                         None if temperature is None else np.array([temperature], float),
+                         None if gyr is None else np.asarray(gyr, float).reshape(1, 3))
+        if not r.accepted[0]:
+            return None
+        return {k: (float(v[0, 0]), float(v[0, 1])) for k, v in r.angles.items()}
