@@ -13,6 +13,8 @@ os.chdir(HERE)  # colcon and pip both build from here; make relative data paths 
 PACKAGE = "nmni_fusion"
 
 ENTRY_POINTS = [
+    "nmni-fusion = nmni_fusion.node:main",
+    "nmni-fusion-bench = nmni_fusion.benchmarks.bench_batch:main",
 ]
 
 setup(

@@ -413,7 +413,7 @@ def _kalman(st, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc, use_mag, q_acc, q_b
     _rpy_to_q(st, st[S_KR], st[S_KP], st[S_KY])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def step(st, nm, buf, fp, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_mag, dt):
     """Process one sample (raw gyro rad/s, acc any unit, mag any unit) in place; returns a status code.
 
@@ -423,8 +423,9 @@ def step(st, nm, buf, fp, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_mag, dt)
     if not (math.isfinite(gx) and math.isfinite(gy) and math.isfinite(gz) and math.isfinite(ax)
             and math.isfinite(ay) and math.isfinite(az)) or not (dt >= 0.0) or not math.isfinite(dt):
         return SKIPPED
-    na = math.sqrt(ax * ax + ay * ay + az * az)
-    use_acc = na > 0.0
+    na2 = ax * ax + ay * ay + az * az
+    use_acc = na2 > 0.0
+    na = 1.0 / math.sqrt(na2) if use_acc else 0.0
     if use_mag:
         if not (math.isfinite(mx) and math.isfinite(my) and math.isfinite(mz)):
             use_mag = False
@@ -439,9 +440,9 @@ def step(st, nm, buf, fp, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_mag, dt)
     if st[S_INIT] < 0.5:
         if not use_acc:
             return SKIPPED
-        ax /= na
-        ay /= na
-        az /= na
+        ax *= na
+        ay *= na
+        az *= na
         _init(st, ax, ay, az, mx, my, mz, use_mag)
         if fp[P_NMNI] > 0.5:
             nmni_step(nm, buf, fp, gx, gy, gz, dt)
@@ -453,9 +454,9 @@ def step(st, nm, buf, fp, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_mag, dt)
         gy = nm[NM_G + 1]
         gz = nm[NM_G + 2]
     if use_acc:
-        ax /= na
-        ay /= na
-        az /= na
+        ax *= na
+        ay *= na
+        az *= na
     use_mag = use_mag and use_acc
     gain_f = 1.0
     if fp[P_IMPROVED] > 0.5:
