@@ -189,13 +189,13 @@ class DiagnosticsPublisher:
         levels = []
         for suffix, level, message, kv in self.status_fn():
             st = DiagnosticStatus()
-            st.level = bytes([int(level)])
+            st.level = bytes([_level_int(level)])
             st.name = f"{self.node.get_name()}: {suffix}" if suffix else self.node.get_name()
             st.message = message
             st.hardware_id = self.hardware_id
             st.values = [KeyValue(key=str(k), value=_fmt(v)) for k, v in kv.items()]
             arr.status.append(st)
-            levels.append(int(level))
+            levels.append(_level_int(level))
         self._last_levels = tuple(levels)
         self.pub.publish(arr)
         self.last = arr
@@ -203,7 +203,7 @@ class DiagnosticsPublisher:
 
     def check_level_change(self) -> None:
         """Call after state updates; publishes at once when any level differs from the last publish."""
-        levels = tuple(int(s[1]) for s in self.status_fn())
+        levels = tuple(_level_int(s[1]) for s in self.status_fn())
         if levels != self._last_levels:
             self.publish()
 
@@ -222,3 +222,10 @@ def sensor_qos_kwargs(depth: int | None = None) -> dict:
         depth=depth, reliability=qos_profile_sensor_data.reliability,
         durability=qos_profile_sensor_data.durability, history=qos_profile_sensor_data.history)
     return {"qos_profile": qos, "qos_overriding_options": QoSOverridingOptions.with_default_policies()}
+
+
+def _level_int(level) -> int:
+    """OK/WARN/ERROR/STALE are ``bytes`` in rclpy (DiagnosticStatus.OK == b'\\x00'); accept bytes or int."""
+    if isinstance(level, (bytes, bytearray)):
+        return int.from_bytes(level, "little")
+    return int(level)
