@@ -35,7 +35,11 @@ _LEVEL_NAMES = {OK: "OK", WARN: "WARN", ERROR: "ERROR", STALE: "STALE"}
 
 
 def level_name(level: int) -> str:
-    return _LEVEL_NAMES.get(int.from_bytes(level, "little") if isinstance(level, bytes) else int(level), "?")
+    want = int.from_bytes(level, "little") if isinstance(level, bytes) else int(level)
+    for k, v in _LEVEL_NAMES.items():
+        if _level_int(k) == want:
+            return v
+    return "?"
 
 
 _PTYPE = {bool: ParameterType.PARAMETER_BOOL, int: ParameterType.PARAMETER_INTEGER,
