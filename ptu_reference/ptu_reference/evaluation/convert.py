@@ -8,7 +8,9 @@ Topics (relative names, REP-145):
 * ``reference/orientation`` — ``geometry_msgs/msg/QuaternionStamped``, the optical reference (sensor-to-ENU);
   samples whose reference is NaN are not written (the suite never publishes NaN), they are counted.
 
-Stamps (header and bag time) are ``start + i / rate`` exactly, computed in integer nanoseconds.
+Stamps (header and bag time) are ``start + i / rate`` exactly, computed in integer nanoseconds.  For each
+sample the ``imu/mag`` message is written before ``imu/data_raw`` (same stamp), so a node that fuses the
+latest magnetometer sample sees the same pairs as the batch engine when the bag is played in order.
 """
 from __future__ import annotations
 
@@ -71,13 +73,13 @@ def convert_trial(trial: Trial, out: str, *, frame_id: str = "imu_link", world_f
             stamp = Time(sec=t // 1_000_000_000, nanosec=t % 1_000_000_000)
             h = Header(stamp=stamp, frame_id=frame_id)
             g, a, m = gyr[i], acc[i], mag_t[i]
+            w.write(c_mag, t, ser(Mag(header=h, magnetic_field=Vec(x=float(m[0]), y=float(m[1]), z=float(m[2])),
+                                      magnetic_field_covariance=zero9), Mag.__msgtype__))
             w.write(c_imu, t, ser(Imu(header=h, orientation=q0, orientation_covariance=no_q,
                                       angular_velocity=Vec(x=float(g[0]), y=float(g[1]), z=float(g[2])),
                                       angular_velocity_covariance=zero9,
                                       linear_acceleration=Vec(x=float(a[0]), y=float(a[1]), z=float(a[2])),
                                       linear_acceleration_covariance=zero9), Imu.__msgtype__))
-            w.write(c_mag, t, ser(Mag(header=h, magnetic_field=Vec(x=float(m[0]), y=float(m[1]), z=float(m[2])),
-                                      magnetic_field_covariance=zero9), Mag.__msgtype__))
             if c_ref is not None and ok_ref[i]:
                 q = ref[i] / np.linalg.norm(ref[i])
                 w.write(c_ref, t, ser(QS(header=Header(stamp=stamp, frame_id=world_frame_id),
