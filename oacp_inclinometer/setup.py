@@ -13,6 +13,9 @@ os.chdir(HERE)  # colcon and pip both build from here; make relative data paths 
 PACKAGE = "oacp_inclinometer"
 
 ENTRY_POINTS = [
+    "oacp-calibrate = oacp_inclinometer.cli:calibrate_cli",
+    "oacp-check-cal = oacp_inclinometer.cli:check_cal",
+    "oacp-inclinometer = oacp_inclinometer.node:main",
 ]
 
 setup(

@@ -4,9 +4,9 @@ LUT
     While a reference steps through angles (default −90°…+90°, configurable step), the LP-filtered
     channels are averaged at each settled step into two independent tables: the roll table maps a key
     computed from X to the reference roll, the pitch table maps a key from Y to the reference pitch.
-    The key is ``'acc'`` (the thesis: the LP-filtered X resp. Y value in g), ``'single_axis'`` (asin(X) resp.
-    acos(Y) − 90° in degrees: the same information, but linear interpolation works in the angle domain) or
-    ``'atan2'`` (the two-axis angles, which also use Z and keep full sensitivity near ±90°).
+    The key is ``'acc'`` (the thesis: the LP-filtered X resp. Y value in g) or ``'atan2'`` (the two-axis
+    angles atan2(X, Z) resp. atan2(−Y, hypot(X, Z)) in degrees, which also use Z and keep full sensitivity
+    near ±90°, where dX/dθ = cos θ -> 0 limits the ``'acc'`` key: at 85° one 0.244 mg LSB is 0.16°).
     Look-up: ``'midpoint'`` (thesis: the nearest recorded point, i.e. the decision boundaries are the
     midpoints between neighbouring keys; resolution = the table step, down to 0.001°) or ``'linear'``
     interpolation between neighbours.  Outside the table the end angles are returned.
@@ -24,12 +24,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .tilt import tilt_atan2, tilt_single_axis
+from .tilt import tilt_atan2
 
 __all__ = ["AxisLut", "Lut", "TemperatureModel", "build_lut", "derive_chamber_table", "derive_tco",
            "lut_keys", "plateaus", "LUT_KEYS", "LUT_METHODS", "CHAMBER_TEMPS"]
 
-LUT_KEYS = ("acc", "single_axis", "atan2")
+LUT_KEYS = ("acc", "atan2")
 LUT_METHODS = ("linear", "midpoint")
 CHAMBER_TEMPS = tuple(float(t) for t in range(-10, 71, 10))
 
@@ -39,9 +39,7 @@ def lut_keys(ch, key: str):
     ch = np.asarray(ch, dtype=float)
     if key == "acc":
         return ch[..., 0], ch[..., 1]
-    if key == "single_axis":
-        r, p = tilt_single_axis(ch[..., 0], ch[..., 1])
-    elif key == "atan2":
+    if key == "atan2":
         r, p = tilt_atan2(ch[..., 0], ch[..., 1], ch[..., 2])
     else:
         raise ValueError(f"unknown LUT key {key!r}; allowed: {', '.join(LUT_KEYS)}")

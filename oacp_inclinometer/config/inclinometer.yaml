@@ -1,0 +1,67 @@
+# generated from oacp_inclinometer.params.InclinometerNodeParams; do not edit by hand
+/**:
+  ros__parameters:
+    # Kalman process noise of the angle (Q_acc, scaled by Δt) [rad²/s]; [0, 1e+06]
+    Q_acc: 0.05
+    # Kalman process noise of the gyro bias (Q_bias, scaled by Δt) [rad²/s³]; [0, 1e+06]
+    Q_bias: 0.1
+    # Kalman measurement noise of the accelerometer angle [rad²]; [1e-12, 1e+06]
+    R: 0.0006
+    # fusion weight β: angle = β·OACP + (1 − β)·LP [1]; [0, 1]
+    fusion_beta: 0.2
+    # initial ΔX_th (gates pitch); setting it at run time overwrites the current adaptive value [mg]; [0.001, 1000]
+    oacp_dx_th: 1.0
+    # initial ΔY_th (gates roll); setting it at run time overwrites the current adaptive value [mg]; [0.001, 1000]
+    oacp_dy_th: 1.0
+    # Δ form: 'abs' = thesis ΔX = ||X[n]| − |X[n−1]|| (folds at 0 g: a sign change of equal size gives Δ = 0); 'signed' = |X[n] − X[n−1]|; one of 'abs', 'signed'
+    oacp_delta: "abs"
+    # update the thresholds per window (Table IV.1); any
+    oacp_adaptive: true
+    # threshold step per window [mg]; [0, 100]
+    oacp_th_step: 0.2
+    # lower bound of the adaptive thresholds (> 0) [mg]; [0.001, 1000]
+    oacp_th_min: 0.2
+    # upper bound of the adaptive thresholds [mg]; [0.001, 1000]
+    oacp_th_max: 100.0
+    # threshold-update window [s]; [0.01, 3600]
+    oacp_window: 1.0
+    # a counter qualifies at this fraction of the window's samples (ODR/3 for a 1 s window) [1]; [0, 1]
+    oacp_count_fraction: 0.3333333333333333
+    # 'alpha' = use lp_alpha as is; 'f_cut' = α = τ/(τ + Δt), τ = 1/lp_f_cut; one of 'alpha', 'f_cut'
+    lp_mode: "alpha"
+    # low-pass α (thesis: 0.9 at 119 Hz) [1]; [0, 0.9999]
+    lp_alpha: 0.9
+    # low-pass cut-off for lp_mode 'f_cut' (industrial unit: 50 Hz ODR, ~10 Hz) [Hz]; [0.001, 10000]
+    lp_f_cut: 10.0
+    # tilt formula: 'single_axis' = thesis roll = asin(X), pitch = acos(Y) - 90 deg; 'atan2' = roll = atan2(X, Z), pitch = atan2(-Y, hypot(X, Z)); one of 'single_axis', 'atan2'
+    tilt_formula: "single_axis"
+    # gravity used to express acceleration in g [m/s²]; [1, 20]; read-only
+    gravity: 9.80665
+    # skip a sample whose | |a| − 1 g | exceeds this [g]; [0, 100]
+    acc_norm_tolerance: 0.8
+    # a stamp gap larger than this resets the filters [s]; [0, 1e+06]
+    max_gap: 1.0
+    # filter published on 'inclination'; one of 'lp', 'oacp', 'fusion', 'kalman_acc', 'kalman'
+    output_filter: "oacp"
+    # publish inclination/lp; any; read-only
+    enable_lp: true
+    # publish inclination/oacp; any; read-only
+    enable_oacp: true
+    # publish inclination/fusion; any; read-only
+    enable_fusion: true
+    # publish inclination/kalman_acc; any; read-only
+    enable_kalman_acc: true
+    # publish inclination/kalman (only while the input carries a gyro); any; read-only
+    enable_kalman: true
+    # calibration store (oacp-calibrate); empty = uncalibrated (WARN); any; read-only
+    calibration_file: ""
+    # LUT look-up: 'linear' interpolation or the thesis 'midpoint' rule; one of 'linear', 'midpoint'
+    lut_method: "linear"
+    # apply the file's temperature calibration; any
+    temperature_compensation: true
+    # a temperature older than this is not used [s]; [0, 1e+06]
+    temperature_timeout: 5.0
+    # frame_id of the outputs (empty = the input's); any; read-only
+    frame_id: ""
+    # diagnostics WARN when no input for this long [s]; [0.01, 1e+06]
+    stale_timeout: 1.0

@@ -1,0 +1,207 @@
+"""InclinometerNode: thin ROS 2 adapter around :class:`oacp_inclinometer.core.Inclinometer`.
+
+Subscribes ``imu/data_raw`` (sensor_msgs/Imu, m/s²; the gyro is used by the ``kalman`` filter when
+``angular_velocity_covariance[0] != -1``) and ``imu/temperature`` (sensor_msgs/Temperature, °C).
+Publishes ``inclination/<filter>`` (geometry_msgs/Vector3Stamped: x = roll, y = pitch, z = 0, rad) for each
+enabled filter (lp, oacp, fusion, kalman_acc; kalman only while the input carries a gyro) and the chosen
+``output_filter`` on ``inclination``; ``/diagnostics`` at 1 Hz (and on a level change).
+
+A refused calibration file (bad CRC, wrong version, truncated) -> diagnostics ERROR and no angles published.
+No calibration file -> uncalibrated (tilt formulas) with a WARN.
+"""
+from __future__ import annotations
+
+import math
+import sys
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import Vector3Stamped
+from rclpy.node import Node
+from sensor_msgs.msg import Imu, Temperature
+
+from imu_driver.common.msg_conv import make_vector3_stamped, stamp_to_sec
+from imu_driver.common.ros_node import ERROR, OK, WARN, DiagnosticsPublisher, SpecParameters, sensor_qos_kwargs
+
+from .core import Inclinometer
+from .params import FILTERS, InclinometerNodeParams
+from .store import CalibrationError, load
+
+__all__ = ["InclinometerNode", "main", "config_yaml", "markdown_table", "OK", "WARN", "ERROR"]
+
+NODE_NAME = "inclinometer"
+
+
+def config_yaml(node_name: str = "/**") -> str:
+    """The shipped config/inclinometer.yaml."""
+    return InclinometerNodeParams.to_yaml(node_name)
+
+
+def markdown_table() -> str:
+    return InclinometerNodeParams.markdown_table()
+
+
+class InclinometerNode(Node):
+    def __init__(self, node_name: str = NODE_NAME, **kwargs):
+        super().__init__(node_name, **kwargs)
+        self.params = SpecParameters(self, [InclinometerNodeParams], on_change=self._on_params)
+        p: InclinometerNodeParams = self.params.get(InclinometerNodeParams)
+        self.p = p
+        self.cal_status, self.cal_level, self.calibration = self._load_calibration(p.calibration_file)
+        self.core = Inclinometer(p.core(), self.calibration, lut_method=p.lut_method,
+                                 temperature_compensation=p.temperature_compensation)
+        self.enabled = {f: getattr(p, f"enable_{f}") for f in FILTERS}
+        self.pubs = {f: self.create_publisher(Vector3Stamped, f"inclination/{f}", 10)
+                     for f in FILTERS if self.enabled[f]}
+        self.pub_out = self.create_publisher(Vector3Stamped, "inclination", 10)
+        self.sub_imu = self.create_subscription(Imu, "imu/data_raw", self._on_imu, **sensor_qos_kwargs())
+        self.sub_temp = self.create_subscription(Temperature, "imu/temperature", self._on_temp,
+                                                 **sensor_qos_kwargs())
+        self.counts = {"received": 0, "published": 0, "refused": 0, "bad_temperature": 0}
+        self.temperature: float | None = None
+        self.temperature_stamp: float | None = None
+        self.gyro_present = False
+        self.last_stamp: float | None = None
+        self.last_wall: float | None = None
+        self.diag = DiagnosticsPublisher(self, self._status, period=1.0)
+        if self.cal_level == ERROR:
+            self.get_logger().error(self.cal_status)
+        elif self.cal_level == WARN:
+            self.get_logger().warning(self.cal_status)
+
+    # ---- set-up ---------------------------------------------------------------------------------------
+    @staticmethod
+    def _load_calibration(path: str):
+        if not path:
+            return "uncalibrated (no calibration_file): tilt formulas", WARN, None
+        try:
+            cal = load(path)
+        except CalibrationError as e:
+            return f"calibration file refused: {path}: {e}", ERROR, None
+        return f"calibrated: {path} ({cal.summary()})", OK, cal
+
+    def _on_params(self, values: dict) -> None:
+        p: InclinometerNodeParams = values[InclinometerNodeParams.__name__]
+        self.p = p
+        self.core.set_params(p.core())
+        self.core.lut_method = p.lut_method
+        self.core.temperature_compensation = p.temperature_compensation
+
+    # ---- callbacks ------------------------------------------------------------------------------------
+    def _on_temp(self, msg: Temperature) -> None:
+        if not math.isfinite(msg.temperature):
+            self.counts["bad_temperature"] += 1
+            return
+        self.temperature = float(msg.temperature)
+        self.temperature_stamp = stamp_to_sec(msg.header.stamp)
+
+    def _on_imu(self, msg: Imu) -> None:
+        self.counts["received"] += 1
+        self.last_wall = self.get_clock().now().nanoseconds * 1e-9
+        if self.cal_level == ERROR:
+            self.counts["refused"] += 1
+            return
+        t = stamp_to_sec(msg.header.stamp)
+        a = msg.linear_acceleration
+        acc = np.array([a.x, a.y, a.z], dtype=float)
+        gyr = None
+        if msg.angular_velocity_covariance[0] != -1.0:
+            w = msg.angular_velocity
+            gyr = np.array([w.x, w.y, w.z], dtype=float)
+        self.gyro_present = gyr is not None
+        temp = None
+        if self.temperature is not None and self.temperature_stamp is not None and \
+                abs(t - self.temperature_stamp) <= self.p.temperature_timeout:
+            temp = self.temperature
+        else:
+            self.core.temp_last = float("nan")
+        out = self.core.update(t, acc, temp, gyr)
+        if out is None:
+            self.diag.check_level_change()
+            return
+        self.last_stamp = t
+        frame = self.p.frame_id or msg.header.frame_id
+        stamp = msg.header.stamp
+        for f, (roll, pitch) in out.items():
+            if not (math.isfinite(roll) and math.isfinite(pitch)):  # defensive: never publish NaN
+                continue
+            if f in self.pubs:
+                self.pubs[f].publish(make_vector3_stamped(stamp, frame, (roll, pitch, 0.0)))
+        chosen = self.p.output_filter
+        if chosen not in out:
+            chosen = "kalman_acc"  # 'kalman' chosen but no gyro in the input
+        roll, pitch = out[chosen]
+        if math.isfinite(roll) and math.isfinite(pitch):
+            self.pub_out.publish(make_vector3_stamped(stamp, frame, (roll, pitch, 0.0)))
+            self.counts["published"] += 1
+        self.diag.check_level_change()
+
+    # ---- diagnostics ----------------------------------------------------------------------------------
+    def _status(self):
+        c = self.core.counters
+        thx, thy = self.core.thresholds_mg
+        vib = self.core.vibration_mg
+        level, msgs = self.cal_level, [self.cal_status]
+        now = self.get_clock().now().nanoseconds * 1e-9
+        if self.last_wall is None:
+            if level != ERROR:
+                level = max(level, WARN)
+            msgs.append("no input yet")
+        elif now - self.last_wall > self.p.stale_timeout and level != ERROR:
+            level = max(level, WARN)
+            msgs.append("input stale")
+        if self.p.output_filter == "kalman" and not self.gyro_present and self.last_wall is not None:
+            level = max(level, WARN)
+            msgs.append("output_filter kalman but no gyro: publishing kalman_acc")
+        tm = self.core.temp_model.model
+        temp_status = "off" if (tm == "none" or not self.p.temperature_compensation) else (
+            "active" if math.isfinite(self.core.temp_last) else "no temperature")
+        kv = {
+            "calibration": self.cal_status,
+            "calibration_file": self.p.calibration_file,
+            "temperature_compensation": f"{tm} ({temp_status})",
+            "temperature_c": float("nan") if self.temperature is None else self.temperature,
+            "delta_x_th_mg": thx,
+            "delta_y_th_mg": thy,
+            "threshold_updates": self.core.n_threshold_updates,
+            "vibration_mg": [float(v) for v in vib],
+            "vibration_level_mg": float(np.linalg.norm(vib)),
+            "output_filter": self.p.output_filter,
+            "gyro_present": self.gyro_present,
+            "received": self.counts["received"],
+            "accepted": c["accepted"],
+            "published": self.counts["published"],
+            "skipped": self.core.skipped,
+            "skipped_nonfinite": c["nonfinite"],
+            "skipped_norm": c["norm"],
+            "skipped_non_monotonic": c["non_monotonic"],
+            "resets_on_gap": c["resets"],
+            "refused_no_calibration": self.counts["refused"],
+            "bad_temperature": self.counts["bad_temperature"],
+            "rejected_parameter_sets": self.params.rejected_sets,
+        }
+        if self.params.unknown:
+            kv["unknown_parameters"] = ", ".join(self.params.unknown)
+        return [("", level, "; ".join(msgs), kv)]
+
+
+def main(args=None) -> None:
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = InclinometerNode()
+        rclpy.spin(node)
+    except KeyboardInterrupt:
+        pass
+    except ValueError as e:  # a rejected start-up parameter: one line, non-zero exit
+        print(f"oacp-inclinometer: error: {e}", file=sys.stderr)
+        raise SystemExit(2)
+    finally:
+        if node is not None:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+
+
+if __name__ == "__main__":
+    main()
