@@ -89,13 +89,14 @@ def oacp_kernel(x, y, t, th, state, step, th_min, th_max, window, fraction, adap
                         v += step
                     if down >= need:
                         v -= step
-                    if v < th_min:
+                    # clip to the bounds (snapping rounding residue of repeated ±step onto them)
+                    if v < th_min + 1e-12:
                         v = th_min
-                    if v > th_max:
+                    if v > th_max - 1e-12:
                         v = th_max
-                    if v != th[k]:
+                    if abs(v - th[k]) > 1e-12:
                         state[9] += 1.0
-                    th[k] = v
+                        th[k] = v
             state[3] = t[n]
             for k in range(4, 9):
                 state[k] = 0.0
