@@ -13,6 +13,10 @@ os.chdir(HERE)  # colcon and pip both build from here; make relative data paths 
 PACKAGE = "imu_driver"
 
 ENTRY_POINTS = [
+    "imu-lsm9ds1-sim = imu_driver.sim_node:main_lsm9ds1",
+    "imu-lis2dw12-sim = imu_driver.sim_node:main_lis2dw12",
+    "imu-record = imu_driver.recorder:main",
+    "imu-replay = imu_driver.replay:main",
 ]
 
 setup(

@@ -53,7 +53,7 @@ SUITE_TYPES = {
 }
 
 
-class BagError(Exception):
+class BagError(ValueError):
     """A bag could not be opened or written; the message is a single line."""
 
 

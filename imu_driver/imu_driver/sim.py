@@ -323,6 +323,22 @@ class ImuSimulator:
     def mag_stamp(self, k: int) -> int:
         return self.start_ns + int(round(k * 1e9 / self.mag_odr))
 
+    def sync_to(self, t_ns: int) -> None:
+        """Continue the ODR grids (absolute multiples of 1/ODR after ``start_ns``) at the first stamp >= t_ns."""
+        k = max(0, math.ceil((int(t_ns) - self.start_ns) * 1e-9 * self.odr - 1e-6))
+        while self.imu_stamp(k) < t_ns:
+            k += 1
+        while k > 0 and self.imu_stamp(k - 1) >= t_ns:
+            k -= 1
+        self._k_imu = k
+        if self.has_mag:
+            k = max(0, math.ceil((int(t_ns) - self.start_ns) * 1e-9 * self.mag_odr - 1e-6))
+            while self.mag_stamp(k) < t_ns:
+                k += 1
+            while k > 0 and self.mag_stamp(k - 1) >= t_ns:
+                k -= 1
+            self._k_mag = k
+
     def next_imu_ns(self) -> int:
         return self.imu_stamp(self._k_imu)
 
@@ -414,7 +430,8 @@ class ImuSimulator:
     def simulate(self, traj, lin_acc=None) -> SimResult:
         """Run a whole trajectory (``t`` s, ``q`` wxyz, ``omega`` rad/s body, ``temperature`` °C).
 
-        Samples are taken at the ODR grid ``start_ns + round(k*1e9/odr)`` inside the trajectory's time span,
+        Samples are taken at the ODR grid ``start_ns + round(k*1e9/odr)`` (absolute: ``start_ns`` = 0 by
+        default, so stamps are multiples of 1/ODR whatever the first input time) inside the input span,
         interpolating the truth (slerp / linear) where the grid does not coincide with input samples.
         """
         t_in = np.asarray(traj.t, dtype=float)
@@ -422,8 +439,8 @@ class ImuSimulator:
         q_in = np.asarray(traj.q, dtype=float)
         om_in = np.asarray(traj.omega, dtype=float)
         temp_in = np.asarray(getattr(traj, "temperature", np.full(len(t_in), 25.0)), dtype=float)
-        if self.start_ns == 0 and t_in_ns[0] != 0:
-            self.start_ns = int(t_in_ns[0])
+        if self._k_imu == 0 and self._k_mag == 0:
+            self.sync_to(int(t_in_ns[0]))
         k_end = int(math.floor((t_in_ns[-1] - self.start_ns) * 1e-9 * self.odr + 1e-6))
         ks = np.arange(self._k_imu, k_end + 1)
         t_ns = np.array([self.imu_stamp(int(k)) for k in ks], dtype=np.int64)

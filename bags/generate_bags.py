@@ -1,0 +1,137 @@
+#!/usr/bin/env python3
+"""Regenerate the shipped bags bit-for-bit from seeds (simulated PTU-C46 bench + simulated sensors).
+
+    .venv/bin/python bags/generate_bags.py            # writes bags/<name>/ (rosbag2 dirs, MCAP)
+    .venv/bin/python bags/generate_bags.py --check    # regenerate into a temp dir, compare bytes, exit 1 on drift
+    .venv/bin/python bags/generate_bags.py --only static --out /tmp/bags
+
+The generator runs the same cores and message builders as the nodes (``ptu_reference.bench_core``,
+``imu_driver.sim``, ``imu_driver.sim_node.imu_message`` ...), offline: the in-process node test shows the
+nodes produce identical samples.  Messages are CDR-encoded canonically (zero padding) and the MCAP files
+contain no wall-clock time, so the output depends only on the code, the pinned rosbags version and the seeds.
+
+Topics (absolute, as the recorder writes them): /imu/data_raw, /imu/mag, /imu/temperature (LSM9DS1),
+/ptu/orientation, /ptu/rpy (reference, 119 Hz), /bench/temperature; the vibration bag adds the two
+LIS2DW12 channels /channel_a/imu/data_raw, /channel_b/imu/data_raw (+ temperature).
+"""
+from __future__ import annotations
+
+import argparse
+import filecmp
+import shutil
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+
+# name -> (profile options, LSM9DS1 error overrides, with LIS2DW12 channels[, bench parameters])
+VIB = dict(vib_sine_amplitude=(1.5, 0.8, 0.0), vib_sine_frequency=(8.0, 12.0, 0.0),
+           vib_sine2_amplitude=(0.0, 0.0, 0.6), vib_sine2_frequency=(0.0, 0.0, 17.0),
+           vib_random_std=(0.4, 0.4, 0.4), vib_random_band=(3.0, 10.0))
+BAGS = {
+    # static: reference at 59.5 Hz (decimation 8) keeps the 60 s bag well under 5 MB
+    "static": (dict(profile="static", duration_s=60.0), dict(seed=1), False, dict(reference_decimation=8)),
+    "dynamic": (dict(profile="back_and_forth", axis="pitch", cycles=5), dict(seed=2), False),
+    "vibration": (dict(profile="static", duration_s=30.0, start_pitch_deg=20.0), dict(seed=3, **VIB), True),
+}
+TOPIC_ORDER = ["/ptu/orientation", "/ptu/rpy", "/bench/temperature", "/imu/data_raw", "/imu/mag",
+               "/imu/temperature", "/channel_a/imu/data_raw", "/channel_a/imu/temperature",
+               "/channel_b/imu/data_raw", "/channel_b/imu/temperature"]
+
+
+def _sensor_messages(core, chip: str, errors: dict, prefix: str, frame_id: str, out: list) -> None:
+    from imu_driver.sim import ErrorParams, simulate
+    from imu_driver.sim_node import SimNodeParams, imu_message, mag_message, temperature_message
+
+    class Truth:
+        t = np.array([core.stamp_ns(i) for i in range(core.n)]) * 1e-9
+        q = core.traj.q
+        omega = core.traj.omega
+        temperature = core.traj.temperature
+
+    # the node computes t from integer stamps; give the simulator exactly those stamps
+    Truth.t = np.array([core.stamp_ns(i) for i in range(core.n)], dtype=np.int64) / 1e9
+    e = ErrorParams.from_dict(errors)
+    r = simulate(Truth, chip, errors=e)
+    has_gyro = r.gyr is not None
+    decim = max(1, int(round((119.0 if chip == "lsm9ds1" else 50.0) / SimNodeParams().temperature_rate_hz)))
+
+    class S:
+        pass
+    for k in range(len(r.t_ns)):
+        s = S()
+        s.t_ns, s.acc, s.gyr = int(r.t_ns[k]), r.acc[k], (r.gyr[k] if has_gyro else None)
+        out.append((s.t_ns, prefix + "/imu/data_raw", imu_message(s, frame_id, e, has_gyro)))
+        kk = int(round(r.t_ns[k] * (119.0 if chip == "lsm9ds1" else 50.0) * 1e-9))
+        if kk % decim == 0:
+            out.append((s.t_ns, prefix + "/imu/temperature",
+                        temperature_message(s.t_ns, frame_id, float(r.temperature[k]), e)))
+    for k in range(len(r.t_mag_ns)):
+        s = S()
+        s.t_ns, s.mag = int(r.t_mag_ns[k]), r.mag[k]
+        out.append((s.t_ns, prefix + "/imu/mag", mag_message(s, frame_id, e)))
+
+
+def generate(name: str, out_dir: Path) -> Path:
+    from imu_driver.bagio import BagWriter
+    from ptu_reference.bench_core import BenchCore, BenchParams, BenchProfileParams
+    from ptu_reference.bench_node import reference_messages, temperature_message
+
+    prof, errors, channels, *rest = BAGS[name]
+    core = BenchCore(BenchProfileParams.from_dict(prof), BenchParams.from_dict(rest[0] if rest else {}))
+    msgs: list = []
+    for i in range(core.n):
+        s = core.sample(i)
+        if core.is_reference(i):
+            q, rpy = reference_messages(s, core.bench.world_frame_id)
+            msgs.append((s.t_ns, "/ptu/orientation", q))
+            msgs.append((s.t_ns, "/ptu/rpy", rpy))
+        if core.is_temperature(i):
+            msgs.append((s.t_ns, "/bench/temperature", temperature_message(s)))
+    _sensor_messages(core, "lsm9ds1", errors, "", "imu_link", msgs)
+    if channels:
+        for ch, seed in (("channel_a", 11), ("channel_b", 12)):
+            _sensor_messages(core, "lis2dw12", dict(errors, seed=seed), "/" + ch, ch + "_link", msgs)
+    order = {t: k for k, t in enumerate(TOPIC_ORDER)}
+    msgs.sort(key=lambda m: (m[0], order[m[1]]))
+    path = out_dir / name
+    with BagWriter(path, overwrite=True, flush_period_s=None, canonical=True) as w:
+        for t in TOPIC_ORDER:  # fixed connection order
+            if any(m[1] == t for m in msgs):
+                w.add_topic(t, type(next(m[2] for m in msgs if m[1] == t)))
+        for t_ns, topic, m in msgs:
+            w.write(topic, t_ns, m)
+    return path
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="generate_bags", description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default=str(HERE), help="output directory (default: bags/)")
+    ap.add_argument("--only", action="append", choices=sorted(BAGS), help="generate only these bags")
+    ap.add_argument("--check", action="store_true", help="regenerate into a temp dir and compare with --out")
+    ns = ap.parse_args(argv)
+    names = ns.only or list(BAGS)
+    out = Path(ns.out)
+    if ns.check:
+        bad = 0
+        with tempfile.TemporaryDirectory() as tmp:
+            for n in names:
+                p = generate(n, Path(tmp))
+                for f in sorted(p.iterdir()):
+                    ref = out / n / f.name
+                    same = ref.exists() and filecmp.cmp(f, ref, shallow=False)
+                    print(f"{n}/{f.name}: {'identical' if same else 'DIFFERENT'}")
+                    bad += not same
+        return 1 if bad else 0
+    for n in names:
+        p = generate(n, out)
+        size = sum(f.stat().st_size for f in p.iterdir())
+        print(f"{p}: {size / 1e6:.2f} MB")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

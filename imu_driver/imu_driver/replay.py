@@ -1,0 +1,193 @@
+"""Bag replay: into the ROS graph (ReplayNode, with /clock, rate factor, loop) or offline (no DDS).
+
+Offline API (pure-ish: needs only the message packages, no rclpy context)::
+
+    from imu_driver.replay import replay_offline, load_arrays
+    arrays = load_arrays("bags/dynamic")          # {topic: {"t": (N,), "gyr": (N,3), ...}} (bagio.read_arrays)
+    n = replay_offline("bags/dynamic", {"imu/data_raw": on_imu, "imu/mag": on_mag})
+    # calls on_imu(t_ns, msg) in log-time order as fast as possible; returns the number of messages fed
+
+CLI ``imu-replay BAG [--rate F] [--loop] [--topics a,b] [--no-clock]`` publishes into the graph;
+``imu-replay BAG --offline [--export out.npz]`` prints a per-topic summary (and saves the arrays).
+A missing / truncated / non-bag file gives ``imu-replay: error: ...`` and exit status 2.
+"""
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+from typing import Callable, Iterable, Mapping
+
+import numpy as np
+
+from .bagio import BagError, BagInfo, bag_info, message_class, read_arrays, read_raw
+
+__all__ = ["replay_offline", "load_arrays", "ReplayNode", "main", "load_raw"]
+
+
+def load_raw(path, topics: Iterable[str] | None = None) -> tuple[list[tuple[str, int, str, bytes]], BagInfo]:
+    """All (selected) raw messages sorted by log time (stable)."""
+    info = BagInfo(Path(path))
+    msgs = list(read_raw(path, topics, info=info))
+    msgs.sort(key=lambda m: m[1])
+    return msgs, info
+
+
+def load_arrays(path, topics: Iterable[str] | None = None):
+    return read_arrays(path, topics)
+
+
+def replay_offline(path, handlers: Mapping[str, Callable[[int, object], None]],
+                   topics: Iterable[str] | None = None) -> int:
+    """Feed every message of the handled topics, in log-time order, to ``handlers[topic](t_ns, msg)``."""
+    from rclpy.serialization import deserialize_message
+    norm = {k.lstrip("/"): v for k, v in handlers.items()}
+    msgs, _ = load_raw(path, topics if topics is not None else list(norm))
+    classes: dict[str, type] = {}
+    n = 0
+    for topic, t_ns, mtype, data in msgs:
+        h = norm.get(topic.lstrip("/"))
+        if h is None:
+            continue
+        cls = classes.get(mtype) or classes.setdefault(mtype, message_class(mtype))
+        h(t_ns, deserialize_message(data, cls))
+        n += 1
+    return n
+
+
+def _make_node_class():
+    from rclpy.clock import Clock, ClockType
+    from rclpy.node import Node
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from rosgraph_msgs.msg import Clock as ClockMsg
+
+    from .common.msg_conv import ns_to_stamp
+
+    class ReplayNode(Node):
+        """Publishes a bag's messages at ``rate`` x recorded speed, with /clock; loops if asked."""
+
+        def __init__(self, node_name: str = "replay", *, bag: str | Path, rate: float = 1.0, loop: bool = False,
+                     topics: Iterable[str] | None = None, publish_clock: bool = True, **kwargs):
+            super().__init__(node_name, **kwargs)
+            if not rate > 0:
+                raise ValueError(f"parameter 'rate': must be > 0, got {rate!r}")
+            self.msgs, self.info = load_raw(bag, topics)
+            if not self.msgs:
+                raise BagError(f"{bag}: no messages" + (" (truncated file)" if self.info.truncated else ""))
+            self.rate = float(rate)
+            self.loop = loop
+            self.publish_clock = publish_clock
+            qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+            self.pubs = {}
+            for topic, _t, mtype, _d in self.msgs:
+                if topic not in self.pubs and not (publish_clock and topic.lstrip("/") == "clock"):
+                    self.pubs[topic] = self.create_publisher(message_class(mtype), topic, qos)
+            self.clock_pub = self.create_publisher(ClockMsg, "/clock", 10) if publish_clock else None
+            self.t_first = self.msgs[0][1]
+            self.i = 0
+            self.loops = 0
+            self.published = 0
+            self.finished = False
+            self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+            self._start = time.monotonic()
+            self.timer = self.create_timer(0.005, self._tick, clock=self._steady)
+
+        def _tick(self) -> None:
+            if self.finished:
+                return
+            bag_now = self.t_first + int((time.monotonic() - self._start) * self.rate * 1e9)
+            last = None
+            while self.i < len(self.msgs) and self.msgs[self.i][1] <= bag_now:
+                topic, t_ns, _m, data = self.msgs[self.i]
+                pub = self.pubs.get(topic)
+                if pub is not None:
+                    pub.publish(data)
+                    self.published += 1
+                last = t_ns
+                self.i += 1
+            if last is not None and self.clock_pub is not None:
+                self.clock_pub.publish(ClockMsg(clock=ns_to_stamp(last)))
+            if self.i >= len(self.msgs):
+                if self.loop:
+                    self.i = 0
+                    self.loops += 1
+                    self._start = time.monotonic()
+                else:
+                    self.finished = True
+
+    return ReplayNode
+
+
+def __getattr__(name):
+    if name == "ReplayNode":
+        cls = _make_node_class()
+        globals()["ReplayNode"] = cls
+        return cls
+    raise AttributeError(name)
+
+
+def _summary(path, topics) -> str:
+    arrays = read_arrays(path, topics)
+    info = bag_info(path)
+    lines = [f"{info.path}: {info.messages} messages, {info.duration:.3f} s"
+             + (" (truncated: read up to the last complete message)" if info.truncated else "")]
+    for topic in sorted(arrays):
+        a = arrays[topic]
+        n = len(a["t"])
+        rate = (n - 1) / (a["t"][-1] - a["t"][0]) if n > 1 and a["t"][-1] > a["t"][0] else 0.0
+        lines.append(f"  {topic:32s} {info.topics.get(topic, info.topics.get('/' + topic, ('?', 0)))[0]:40s} "
+                     f"{n:7d} msgs {rate:9.2f} Hz")
+    return "\n".join(lines), arrays
+
+
+def _fail(prog: str, msg: str) -> int:
+    print(f"{prog}: error: {msg.splitlines()[0]}", file=sys.stderr)
+    return 2
+
+
+def main(args=None) -> int:
+    import argparse
+    argv = list(sys.argv[1:] if args is None else args)
+    ros_args = []
+    if "--ros-args" in argv:
+        i = argv.index("--ros-args")
+        argv, ros_args = argv[:i], argv[i:]
+    ap = argparse.ArgumentParser(prog="imu-replay", description="replay a rosbag2 MCAP bag")
+    ap.add_argument("bag", help="bag directory or .mcap file")
+    ap.add_argument("--rate", type=float, default=1.0, help="playback speed factor (default 1.0)")
+    ap.add_argument("--loop", action="store_true", help="start over at the end")
+    ap.add_argument("--topics", default=None, help="comma-separated topics (default all)")
+    ap.add_argument("--no-clock", action="store_true", help="do not publish /clock")
+    ap.add_argument("--offline", action="store_true", help="no DDS: read the bag into arrays and print a summary")
+    ap.add_argument("--export", default=None, help="with --offline: save the arrays to this .npz file")
+    ns = ap.parse_args(argv)
+    topics = [t.strip() for t in ns.topics.split(",")] if ns.topics else None
+    if not ns.rate > 0:
+        return _fail("imu-replay", f"--rate must be > 0, got {ns.rate}")
+    try:
+        info = bag_info(ns.bag)
+        if info.messages == 0:
+            raise BagError(f"{ns.bag}: no complete message in the file")
+        if ns.offline:
+            text, arrays = _summary(ns.bag, topics)
+            print(text)
+            if ns.export:
+                flat = {f"{t.replace('/', '__')}__{k}": v for t, a in arrays.items() for k, v in a.items()
+                        if isinstance(v, np.ndarray)}
+                np.savez(ns.export, **flat)
+                print(f"arrays saved to {ns.export}")
+            return 0
+    except (BagError, OSError) as e:
+        return _fail("imu-replay", str(e) or type(e).__name__)
+    import rclpy
+    from rclpy.experimental import EventsExecutor
+
+    from .node_main import run_node
+    cls = _make_node_class()
+
+    def factory():
+        return cls(bag=ns.bag, rate=ns.rate, loop=ns.loop, topics=topics, publish_clock=not ns.no_clock)
+    _ = rclpy, EventsExecutor
+    print(f"imu-replay: {info.messages} messages, {info.duration:.2f} s at x{ns.rate:g}"
+          + (" (loop)" if ns.loop else ""), file=sys.stderr)
+    return run_node(factory, ["imu-replay"] + ros_args, prog="imu-replay")
