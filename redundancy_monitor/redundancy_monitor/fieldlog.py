@@ -29,7 +29,8 @@ from .core import EV_ERROR, EV_FAULT, EVENT_DTYPE, Monitor, MonitorParams, Pairs
 
 __all__ = ["Fault", "Scenario", "ChannelLog", "RunResult", "build_log", "day_scenario", "run_closed_loop",
            "N_DAYS", "DAY_DURATION_S", "RATE_HZ", "POWER_FAULT_DAY", "CHANNEL_ERROR_BOUND_DEG", "day_start_ns",
-           "DEFAULT_SEED", "DEFAULT_OPERATOR_RESET_S"]
+           "DEFAULT_SEED", "DEFAULT_OPERATOR_RESET_S", "run_stream", "activity_time",
+           "day_counts"]
 
 N_DAYS = 7
 DAY_DURATION_S = 3 * 3600.0
@@ -323,17 +324,19 @@ def build_log(sc: Scenario) -> ChannelLog:
     return log
 
 
-def day_scenario(day: int, seed: int = DEFAULT_SEED) -> Scenario:
+def day_scenario(day: int, seed: int = DEFAULT_SEED, *, power_fault: bool = True) -> Scenario:
     """The field-log scenario of ``day`` (1..7); day 5 carries the power-supply instability on channel B:
 
     * 0:55-1:05 prodromal dips (0.5/min: spikes and noise, plain warnings only),
     * 1:05-1:50 unstable supply (6 dips/min: many warnings -> FAULT -> rest -> still disturbed -> ERROR),
     * 1:50-2:00 fading (0.5/min).
+
+    ``power_fault=False`` gives the nominal variant of the day (same machine motion and channel errors).
     """
     if not 1 <= int(day) <= N_DAYS:
         raise ValueError(f"day must be 1..{N_DAYS}, got {day}")
     faults: tuple = ()
-    if int(day) == POWER_FAULT_DAY:
+    if int(day) == POWER_FAULT_DAY and power_fault:
         faults = (Fault("brownout", 1, 55 * 60.0, 65 * 60.0, 0.5),
                   Fault("brownout", 1, 65 * 60.0, 110 * 60.0, 6.0),
                   Fault("brownout", 1, 110 * 60.0, 120 * 60.0, 0.5))
@@ -364,21 +367,21 @@ def _cat_pairs(parts: list) -> Pairs | None:
                  np.concatenate([p.warn for p in parts]))
 
 
-def run_closed_loop(sc: Scenario | ChannelLog, params: MonitorParams | None = None, *,
-                    operator_reset_s: float | None = DEFAULT_OPERATOR_RESET_S, honour_rest: bool = True,
-                    record_pairs: bool = True, monitor: Monitor | None = None,
-                    progress: Callable[[int], None] | None = None) -> RunResult:
-    """Run a scenario through the batch core with the operator in the loop (rests, optional resets).
+def run_stream(stream, params: MonitorParams | None = None, *,
+               operator_reset_s: float | None = DEFAULT_OPERATOR_RESET_S, record_pairs: bool = True,
+               monitor: Monitor | None = None, on_rest: Callable[[int], tuple | None] | None = None,
+               progress: Callable[[int], None] | None = None):
+    """Run a merged stream ``(ch, t_ns, x, y)`` through the batch core with an operator model.
 
-    ``progress(n)`` is called with the number of samples processed since the last call.
+    * ``operator_reset_s``: the operator resets an ERROR latch that long after it was raised (None: never).
+    * ``on_rest(t_ns)``: called when a rest request starts, with the stamp right after the sample that
+      raised it; it may return a re-rendered stream (closed loop: the machine stops) or None.
+
+    Returns ``(events, pairs, resets, monitor)``.
     """
-    log = sc if isinstance(sc, ChannelLog) else build_log(sc)
+    ch, t, x, y = stream
     mon = monitor or Monitor(params)
-    rest_s = mon.params.rest_duration_s
-    start_ns = log.scenario.start_ns
-    rests: list = []
     resets: list = []
-    ch, t, x, y = log.render(rests)
     n = len(t)
     ev_parts, pair_parts = [], []
     i = 0
@@ -398,22 +401,51 @@ def run_closed_loop(sc: Scenario | ChannelLog, params: MonitorParams | None = No
             resets.append(next_reset)
             next_reset = None
             continue
-        rerender = False
         for e in ev:
-            if e["reason"] == EV_FAULT and honour_rest and i > 0:
-                # the operator stops the machine right after the sample that raised the request
-                r0 = (int(t[i - 1]) + 1 - start_ns) * 1e-9
-                rests.append((r0, r0 + rest_s))
-                rerender = True
+            if e["reason"] == EV_FAULT and on_rest is not None and i > 0:
+                new = on_rest(int(t[i - 1]) + 1)
+                if new is not None:
+                    ch, t, x, y = new
             if e["reason"] == EV_ERROR and operator_reset_s is not None:
                 next_reset = int(e["t_ns"]) + int(round(operator_reset_s * 1e9))
-        if rerender:
-            ch, t, x, y = log.render(rests, since_s=rests[-1][0])
-    if next_reset is not None and n and next_reset <= int(t[-1]):
-        pass
     events = np.concatenate(ev_parts) if ev_parts else np.zeros(0, EVENT_DTYPE)
-    return RunResult(events, _cat_pairs(pair_parts) if record_pairs else None, rests, resets, mon, log, n)
+    return events, (_cat_pairs(pair_parts) if record_pairs else None), resets, mon
+
+
+def run_closed_loop(sc: Scenario | ChannelLog, params: MonitorParams | None = None, *,
+                    operator_reset_s: float | None = DEFAULT_OPERATOR_RESET_S, honour_rest: bool = True,
+                    record_pairs: bool = True, monitor: Monitor | None = None,
+                    progress: Callable[[int], None] | None = None) -> RunResult:
+    """Run a scenario with the operator in the loop: the machine rests for ``rest_duration_s`` right after
+    each rest request (when ``honour_rest``), ERROR latches are reset ``operator_reset_s`` later."""
+    log = sc if isinstance(sc, ChannelLog) else build_log(sc)
+    mon = monitor or Monitor(params)
+    rest_s = mon.params.rest_duration_s
+    start_ns = log.scenario.start_ns
+    rests: list = []
+
+    def on_rest(t_ns: int):
+        if not honour_rest:
+            return None
+        r0 = (t_ns - start_ns) * 1e-9
+        rests.append((r0, r0 + rest_s))
+        return log.render(rests, since_s=r0)
+
+    stream = log.render(rests)
+    events, pairs, resets, mon = run_stream(stream, operator_reset_s=operator_reset_s, record_pairs=record_pairs,
+                                            monitor=mon, on_rest=on_rest, progress=progress)
+    return RunResult(events, pairs, rests, resets, mon, log, len(stream[1]))
 
 
 def replace_faults(sc: Scenario, *faults: Fault, **kw) -> Scenario:
     return replace(sc, faults=tuple(faults), **kw)
+
+
+def day_counts(events: np.ndarray) -> dict:
+    """Counts of one day's events: warnings (OK->WARN episodes are not warnings; see ``warnings``),
+    faults, errors, resolved, stale, resets."""
+    from .core import EV_RESET, EV_RESOLVED, EV_STALE, EV_WARN
+    r = events["reason"]
+    return {"warning_episodes": int((r == EV_WARN).sum()), "faults": int((r == EV_FAULT).sum()),
+            "errors": int((r == EV_ERROR).sum()), "resolved": int((r == EV_RESOLVED).sum()),
+            "stale": int((r == EV_STALE).sum()), "resets": int((r == EV_RESET).sum())}
