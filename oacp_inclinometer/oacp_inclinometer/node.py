@@ -21,7 +21,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import Imu, Temperature
 
 from imu_driver.common.msg_conv import make_vector3_stamped, stamp_to_sec
-from imu_driver.common.ros_node import ERROR, OK, WARN, DiagnosticsPublisher, SpecParameters, sensor_qos_kwargs
+from imu_driver.common.ros_node import DiagnosticsPublisher, SpecParameters, sensor_qos_kwargs
 
 from .core import Inclinometer
 from .params import FILTERS, InclinometerNodeParams
@@ -30,6 +30,7 @@ from .store import CalibrationError, load
 __all__ = ["InclinometerNode", "main", "config_yaml", "markdown_table", "OK", "WARN", "ERROR"]
 
 NODE_NAME = "inclinometer"
+OK, WARN, ERROR = 0, 1, 2  # diagnostic_msgs/DiagnosticStatus levels as ints
 
 
 def config_yaml(node_name: str = "/**") -> str:
