@@ -560,11 +560,11 @@ class Monitor:
         y = np.ascontiguousarray(y, dtype=np.float64)
         n = len(t_ns)
         cap = (n - start) // 2 + 1024
-        ev_t = np.zeros(cap, np.int64)
-        ev_i = np.zeros((cap, 4), np.int64)
+        ev_t = np.empty(cap, np.int64)
+        ev_i = np.empty((cap, 4), np.int64)
         if record_pairs:
-            out_t = np.zeros(n - start + 8, np.int64)
-            out_f = np.zeros((n - start + 8, 6), np.float64)
+            out_t = np.empty(n - start + 8, np.int64)
+            out_f = np.empty((n - start + 8, 6), np.float64)
         else:
             out_t, out_f = self._e_t0, self._e_f0
         self._ist[S_NEV] = 0
@@ -673,8 +673,8 @@ class Monitor:
             "warnings_total": int(i[S_NWARN]), "faults_total": int(i[S_NFAULT]), "errors_total": int(i[S_NERROR]),
             "stale_total": int(i[S_NSTALE]), "resolved_total": int(i[S_NRESOLVED]), "resets_total": int(i[S_NRESET]),
             "hours": hours,
-            "warnings_per_hour": i[S_NWARN] / hours, "faults_per_hour": i[S_NFAULT] / hours,
-            "errors_per_hour": i[S_NERROR] / hours,
+            "warnings_per_hour": float(i[S_NWARN] / hours), "faults_per_hour": float(i[S_NFAULT] / hours),
+            "errors_per_hour": float(i[S_NERROR] / hours),
             "warnings_this_hour": int(i[S_HW]), "faults_this_hour": int(i[S_HF]), "errors_this_hour": int(i[S_HE]),
             "warnings_last_hour": int(i[S_PHW]), "faults_last_hour": int(i[S_PHF]), "errors_last_hour": int(i[S_PHE]),
             "pairs": int(i[S_NPAIRS]), "unpaired_a": int(i[S_UNP_A]), "unpaired_b": int(i[S_UNP_B]),
