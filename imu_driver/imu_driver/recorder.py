@@ -185,3 +185,7 @@ def main(args=None) -> int:
         print(f"imu-record: error: {ns.output} exists already (use --overwrite)", file=sys.stderr)
         return 2
     return run_node(RecorderNode, ["imu-record"] + ros_args + extra, prog="imu-record")
+
+
+def config_yaml(node_name: str = "recorder") -> str:
+    return RecorderParams.to_yaml(node_name)

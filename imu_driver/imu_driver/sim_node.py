@@ -208,3 +208,19 @@ def main_lis2dw12(args=None) -> int:
 
 
 main = main_lsm9ds1
+
+
+def config_yaml(chip: str = "lsm9ds1", node_name: str | None = None) -> str:
+    """The shipped config/<node>.yaml: SimNodeParams + chip + ErrorParams ``to_yaml`` merged under one node."""
+    chip_spec = Lsm9ds1Params if chip == "lsm9ds1" else Lis2dw12Params
+    node_name = node_name or f"{chip}_sim"
+    return merged_yaml(node_name, (SimNodeParams, chip_spec, ErrorParams))
+
+
+def merged_yaml(node_name: str, specs) -> str:
+    parts = [s.to_yaml(node_name).splitlines() for s in specs]
+    lines = ["# generated from " + ", ".join(f"{s.__module__}.{s.__name__}" for s in specs) + "; do not edit by hand"]
+    lines += parts[0][1:3]
+    for p in parts:
+        lines += p[3:]
+    return "\n".join(lines) + "\n"

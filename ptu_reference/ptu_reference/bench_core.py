@@ -48,7 +48,7 @@ class BenchParams(ParamSpec):
     world_frame_id: str = param("map", "frame_id of the reference (ENU world)")
     sensor_frame_id: str = param("imu_link", "frame_id of ptu/truth (the sensor frame)")
     tick_s: float = param(0.01, "wall period of the playback timer", unit="s", min=0.001, max=1.0)
-    max_samples_per_tick: int = param(100, "truth samples published per tick at most (back-pressure)", min=1,
+    max_samples_per_tick: int = param(20, "truth samples published per tick at most (back-pressure)", min=1,
                                       max=100000)
 
 

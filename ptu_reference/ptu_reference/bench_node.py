@@ -134,3 +134,8 @@ class BenchNode(Node):
 def main(args=None) -> int:
     from imu_driver.node_main import run_node
     return run_node(BenchNode, args)
+
+
+def config_yaml(node_name: str = "ptu_bench") -> str:
+    from imu_driver.sim_node import merged_yaml
+    return merged_yaml(node_name, (BenchProfileParams, BenchParams))

@@ -1,0 +1,67 @@
+# generated from imu_driver.sim_node.SimNodeParams, imu_driver.sim.Lis2dw12Params, imu_driver.sim.ErrorParams; do not edit by hand
+lis2dw12_sim:
+  ros__parameters:
+    # frame_id of every published message; any
+    frame_id: "imu_link"
+    # imu/temperature publish rate (decimated from the ODR) [Hz]; [0.1, 1000]
+    temperature_rate_hz: 10.0
+    # a larger gap between truth messages restarts sampling (counted) [s]; [0.001, 3600]
+    max_truth_gap_s: 0.5
+    # accelerometer full scale [g]; one of 2, 4, 8, 16
+    acc_full_scale_g: 2
+    # accelerometer output data rate [Hz]; one of 12.5, 25.0, 50.0, 100.0, 200.0, 400.0, 800.0, 1600.0
+    odr_hz: 50.0
+    # random seed of every noise source; [0, 2.14748e+09]
+    seed: 0
+    # gyroscope white noise standard deviation per sample [rad/s]; [0, 1]
+    gyro_noise_std: 0.0018
+    # fixed turn-on gyroscope bias [rad/s]; [-1, 1]
+    gyro_bias: [0.0, 0.0, 0.0]
+    # random turn-on gyroscope bias std (drawn once per seed) [rad/s]; [0, 1]
+    gyro_bias_turn_on_std: 0.0
+    # gyroscope bias drift with temperature (from 25 degC) [rad/s/degC]; [-0.1, 0.1]
+    gyro_bias_tc: [0.0, 0.0, 0.0]
+    # gyroscope bias random walk [rad/s/sqrt(s)]; [0, 0.1]
+    gyro_bias_rw: 0.0
+    # gyroscope gain error [1]; [-0.5, 0.5]
+    gyro_gain_error: [0.0, 0.0, 0.0]
+    # gyroscope cross-axis terms [xy, xz, yx, yz, zx, zy] [1]; [-0.5, 0.5]
+    gyro_cross_axis: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+    # accelerometer white noise standard deviation per sample [m/s^2]; [0, 10]
+    acc_noise_std: 0.012
+    # accelerometer zero-g offset [m/s^2]; [-5, 5]
+    acc_offset: [0.0, 0.0, 0.0]
+    # zero-g offset temperature coefficient (from 25 degC) [m/s^2/degC]; [-0.1, 0.1]
+    acc_offset_tc: [0.0, 0.0, 0.0]
+    # accelerometer gain error [1]; [-0.5, 0.5]
+    acc_gain_error: [0.0, 0.0, 0.0]
+    # accelerometer cross-axis terms [xy, xz, yx, yz, zx, zy] [1]; [-0.5, 0.5]
+    acc_cross_axis: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+    # accelerometer quadratic non-linearity k2 (k2*f^2) [1/(m/s^2)]; [-0.1, 0.1]
+    acc_nonlin_quadratic: [0.0, 0.0, 0.0]
+    # accelerometer cubic non-linearity k3 (k3*f^3) [1/(m/s^2)^2]; [-0.01, 0.01]
+    acc_nonlin_cubic: [0.0, 0.0, 0.0]
+    # magnetometer white noise standard deviation per sample [uT]; [0, 100]
+    mag_noise_std: 0.1
+    # hard-iron offset [uT]; [-1000, 1000]
+    mag_hard_iron: [0.0, 0.0, 0.0]
+    # soft-iron matrix, row-major 3x3 [1]; [-10, 10]
+    mag_soft_iron: [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
+    # earth magnetic field in ENU (default Berlin) [uT]; [-100, 100]
+    earth_field: [1.43, 18.24, -46.43]
+    # vibration sinusoid 1 amplitude per axis [m/s^2]; [0, 200]
+    vib_sine_amplitude: [0.0, 0.0, 0.0]
+    # vibration sinusoid 1 frequency per axis [Hz]; [0, 10000]
+    vib_sine_frequency: [0.0, 0.0, 0.0]
+    # vibration sinusoid 2 amplitude per axis [m/s^2]; [0, 200]
+    vib_sine2_amplitude: [0.0, 0.0, 0.0]
+    # vibration sinusoid 2 frequency per axis [Hz]; [0, 10000]
+    vib_sine2_frequency: [0.0, 0.0, 0.0]
+    # band-limited random vibration std per axis [m/s^2]; [0, 200]
+    vib_random_std: [0.0, 0.0, 0.0]
+    # band of the random vibration [low, high] [Hz]; [0, 10000]
+    vib_random_band: [5.0, 20.0]
+    # temperature reading noise std [degC]; [0, 10]
+    temp_noise_std: 0.05
+    # sensor temperature minus chamber temperature (self-heating) [degC]; [-20, 20]
+    temp_offset: 0.0

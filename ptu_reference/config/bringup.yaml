@@ -1,0 +1,38 @@
+# suite-bringup default configuration: a standard ROS 2 parameter file.
+# Keys: node name, /namespace/name, or /** (every node).  Node parameters are documented in
+# ptu_reference/BENCH.md and imu_driver/README.md; the full per-node files (generated from the parameter specs)
+# are ptu_reference/config/ptu_bench.yaml, imu_driver/config/{lsm9ds1_sim,lis2dw12_sim,recorder}.yaml.
+/**:
+  ros__parameters:
+    use_sim_time: true
+
+# options of the bringup itself (the CLI flags --profile/--duration/--rate-factor/--output override them)
+suite_bringup:
+  ros__parameters:
+    disable: [""]
+
+# the simulated PTU-C46 bench: the default job is finite (about 21 s of sim time, 2 cycles of 0<->90 deg pitch
+# at 45 deg/s) played at twice real time
+ptu_bench:
+  ros__parameters:
+    profile: "back_and_forth"
+    axis: "pitch"
+    cycles: 2
+    rate: 476.0
+    real_time_factor: 2.0
+    start_delay_s: 1.0
+
+lsm9ds1_sim:
+  ros__parameters:
+    frame_id: "imu_link"
+    seed: 1
+
+/channel_a/lis2dw12_sim:
+  ros__parameters:
+    frame_id: "channel_a_link"
+    seed: 11
+
+/channel_b/lis2dw12_sim:
+  ros__parameters:
+    frame_id: "channel_b_link"
+    seed: 12

@@ -1,0 +1,65 @@
+# generated from ptu_reference.bench_core.BenchProfileParams, ptu_reference.bench_core.BenchParams; do not edit by hand
+ptu_bench:
+  ros__parameters:
+    # motion profile; one of 'static', 'heading_steps', 'back_and_forth', 'oscillation', 'tilt_steps', 'calibration_sweep', 'temperature_ramp'
+    profile: "static"
+    # truth rate (ptu/truth, a multiple of 119 Hz) [Hz]; one of 119.0, 238.0, 476.0, 952.0
+    rate: 476.0
+    # rotation axis ('' = profile default); one of '', 'roll', 'pitch', 'yaw'
+    axis: ""
+    # hold / ramp duration (0 = profile default: static 60 s, ramp 600 s) [s]; [0, 86400]
+    duration_s: 0.0
+    # move speed (0 = profile default) [deg/s]; [0, 300]
+    speed_deg_s: 0.0
+    # PTU acceleration limit of every move [deg/s^2]; [1, 5000]
+    accel_deg_s2: 200.0
+    # move amplitude (0 = profile default) [deg]; [0, 180]
+    amplitude_deg: 0.0
+    # number of cycles (0 = profile default); [0, 10000]
+    cycles: 0
+    # step size of stepped profiles (0 = profile default) [deg]; [0, 180]
+    step_deg: 0.0
+    # samples held at each heading step; [1, 1e+06]
+    hold_samples: 100
+    # rest at start and end of a profile and between phases [s]; [0, 3600]
+    rest_s: 2.0
+    # rest at each turning point / step [s]; [0, 3600]
+    dwell_s: 1.0
+    # calibration sweep start [deg]; [-180, 180]
+    sweep_min_deg: -90.0
+    # calibration sweep end [deg]; [-180, 180]
+    sweep_max_deg: 90.0
+    # start orientation roll [deg]; [-180, 180]
+    start_roll_deg: 0.0
+    # start orientation pitch [deg]; [-90, 90]
+    start_pitch_deg: 0.0
+    # start orientation yaw (pan) [deg]; [-180, 180]
+    start_yaw_deg: 0.0
+    # chamber temperature of non-ramp profiles [degC]; [-40, 85]
+    temperature_c: 25.0
+    # temperature_ramp start [degC]; [-40, 85]
+    temp_start_c: 25.0
+    # temperature_ramp end [degC]; [-40, 85]
+    temp_end_c: 40.0
+    # quantize targets and the reference to the PTU resolution; any
+    quantize: true
+    # sim seconds per wall second [1]; [0.01, 1000]
+    real_time_factor: 1.0
+    # publish ptu/orientation and ptu/rpy every N truth samples; [1, 1000]
+    reference_decimation: 4
+    # bench/temperature publish rate [Hz]; [0.1, 1000]
+    temperature_rate_hz: 10.0
+    # sim time of the first sample [s]; [0, 1e+09]
+    start_time_s: 1.0
+    # wall time before playback starts (lets subscribers connect) [s]; [0, 3600]
+    start_delay_s: 1.0
+    # at the end of the profile: stop, hold the last pose, or loop; one of 'stop', 'hold', 'loop'
+    on_end: "stop"
+    # frame_id of the reference (ENU world); any
+    world_frame_id: "map"
+    # frame_id of ptu/truth (the sensor frame); any
+    sensor_frame_id: "imu_link"
+    # wall period of the playback timer [s]; [0.001, 1]
+    tick_s: 0.01
+    # truth samples published per tick at most (back-pressure); [1, 100000]
+    max_samples_per_tick: 20

@@ -1,0 +1,441 @@
+"""``suite-bringup``: the whole suite in one process, every node in one executor (simulated bench by default).
+
+Usage::
+
+    suite-bringup [--config YAML] [--profile NAME] [--duration S] [--rate-factor F] [--output DIR]
+                  [--no-record] [--only a,b] [--quiet]
+
+* Nodes come from :data:`ptu_reference.suite_graph.SUITE_NODES` ("module:Class" strings, namespaces,
+  remappings).  Optional nodes (fusion instances, inclinometers, monitor) are added when their classes import;
+  otherwise a one-line notice is logged and the suite runs without them.
+* ``--config`` is a standard ROS 2 parameter file: ``node_name: {ros__parameters: {...}}``; keys may be
+  ``name``, ``/name``, ``ns/name``, ``/ns/name`` or the ``/**`` wildcard (applied to every node first), also
+  nested as ``/ns: {name: {ros__parameters: ...}}``.  An optional ``suite_bringup: ros__parameters:`` section
+  takes the CLI options as parameters (``profile``, ``duration``, ``rate_factor``, ``output``, ``record``,
+  ``disable`` = list of node full names or names).  CLI flags win over the file.
+* The run ends when the profile is finished (or after ``--duration`` sim seconds, the bench then holding its
+  last pose), or on Ctrl-C / SIGTERM; the recorder then takes every delivered message and finalises the bag,
+  whose path is printed.  Exit status 0; a bad parameter or config gives ``suite-bringup: error: ...`` and 2.
+* A compact status line (every wall second): sim time, rate per topic (sim Hz), roll/pitch/yaw (deg) of each
+  filter and inclinometer output, and the worst diagnostic level with the node(s) reporting it.
+"""
+from __future__ import annotations
+
+import argparse
+import datetime
+import importlib
+import math
+import os
+import signal
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from .suite_graph import SUITE_NODES, NodeEntry, record_topics
+
+__all__ = ["main", "load_param_file", "overrides_for", "Bringup", "DEFAULT_CONFIG"]
+
+def _default_config() -> Path:
+    src = Path(__file__).resolve().parent.parent / "config" / "bringup.yaml"  # source tree / pip -e
+    if src.exists():
+        return src
+    try:  # colcon install: share/ptu_reference/config
+        from ament_index_python.packages import get_package_share_directory
+        return Path(get_package_share_directory("ptu_reference")) / "config" / "bringup.yaml"
+    except Exception:  # noqa: BLE001
+        return src
+
+
+DEFAULT_CONFIG = _default_config()
+PROG = "suite-bringup"
+
+
+class ConfigError(ValueError):
+    pass
+
+
+# ---- parameter files ----------------------------------------------------------------------------------
+def load_param_file(path: str | os.PathLike) -> dict[str, dict[str, Any]]:
+    """``{node key: {param: value}}`` from a ROS 2 parameter YAML (nested namespaces flattened to '/ns/name')."""
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError(f"{p}: no such parameter file")
+    try:
+        data = yaml.safe_load(p.read_text()) or {}
+    except yaml.YAMLError as e:
+        raise ConfigError(f"{p}: not valid YAML ({str(e).splitlines()[0]})") from None
+    if not isinstance(data, dict):
+        raise ConfigError(f"{p}: expected a mapping of node names")
+    out: dict[str, dict[str, Any]] = {}
+
+    def walk(prefix: str, d: dict) -> None:
+        for k, v in d.items():
+            k = str(k)
+            if not isinstance(v, dict):
+                raise ConfigError(f"{p}: entry {(prefix + '/' + k) if prefix else k!r} must be a mapping")
+            key = k if not prefix else prefix + "/" + k.strip("/")
+            if "ros__parameters" in v:
+                params = v["ros__parameters"] or {}
+                if not isinstance(params, dict):
+                    raise ConfigError(f"{p}: {key}.ros__parameters must be a mapping")
+                out.setdefault(key, {}).update(_flatten(params))
+            else:
+                walk("/" + key.strip("/"), v)
+    walk("", data)
+    return out
+
+
+def _flatten(params: dict, prefix: str = "") -> dict:
+    out = {}
+    for k, v in params.items():
+        if isinstance(v, dict):
+            out.update(_flatten(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
+
+
+def _norm_key(key: str) -> str:
+    return key if key == "/**" else "/" + key.strip("/")
+
+
+def overrides_for(entry: NodeEntry, files: list[dict[str, dict]]) -> dict[str, Any]:
+    """Parameters for one node: registry defaults, then ``/**``, then the node's own keys, file by file."""
+    vals = dict(entry.params)
+    for f in files:
+        norm = {_norm_key(k): v for k, v in f.items()}
+        for key in ("/**", "/" + entry.name, entry.full_name):
+            if key in norm:
+                vals.update(norm[key])
+    return vals
+
+
+def _float_params() -> set[str]:
+    """Names declared as float by any loaded ParamSpec (YAML '2' must become 2.0 for a double parameter)."""
+    from imu_driver.common.params import ParamSpec
+    names: set[str] = set()
+    todo = list(ParamSpec.__subclasses__())
+    seen = set()
+    while todo:
+        c = todo.pop()
+        if c in seen:
+            continue
+        seen.add(c)
+        todo.extend(c.__subclasses__())
+        try:
+            for i in c.infos():
+                if i.type is float:
+                    names.add(i.name)
+        except Exception:  # noqa: BLE001 - a foreign subclass without dataclass fields
+            pass
+    return names
+
+
+def _to_parameters(values: dict[str, Any], floats: set[str]):
+    from rclpy.parameter import Parameter
+    out = []
+    for k, v in values.items():
+        if isinstance(v, list):
+            if v and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v):
+                v = [float(x) for x in v]
+        elif isinstance(v, int) and not isinstance(v, bool) and k in floats:
+            v = float(v)
+        out.append(Parameter(k, value=v))
+    return out
+
+
+# ---- the bringup --------------------------------------------------------------------------------------
+class Bringup:
+    """Creates the nodes (without spinning).  ``nodes``: {full name: node}; ``skipped``: {full name: reason}."""
+
+    def __init__(self, *, context=None, files: list[dict] | None = None, options: dict | None = None,
+                 log=print):
+        self.context = context
+        self.files = files or []
+        self.options = options or {}
+        self.log = log
+        self.nodes: dict[str, Any] = {}
+        self.entries: list[NodeEntry] = []
+        self.skipped: dict[str, str] = {}
+        self.bench = None
+        self.recorder = None
+
+    def _class(self, entry: NodeEntry):
+        mod, _, name = entry.cls.partition(":")
+        return getattr(importlib.import_module(mod), name)
+
+    def create(self) -> None:
+        opts = self.options
+        disabled = set(opts.get("disable") or [])
+        only = set(opts.get("only") or [])
+        floats = None
+        planned = []
+        for e in SUITE_NODES:
+            if e.full_name in disabled or e.name in disabled:
+                self.skipped[e.full_name] = "disabled"
+                continue
+            if only and not (e.full_name in only or e.name in only or e.name in ("ptu_bench", "recorder")):
+                self.skipped[e.full_name] = "not selected"
+                continue
+            if e.name == "recorder" and not opts.get("record", True):
+                self.skipped[e.full_name] = "recording off"
+                continue
+            try:
+                cls = self._class(e)
+            except Exception as ex:  # noqa: BLE001 - optional packages may be missing or half-written
+                if not e.optional:
+                    raise ConfigError(f"{e.full_name}: cannot import {e.cls}: {ex}") from None
+                self.skipped[e.full_name] = f"{e.cls} not importable ({type(ex).__name__}: {ex})"
+                self.log(f"notice: {e.full_name} skipped: {self.skipped[e.full_name]}")
+                continue
+            planned.append((e, cls))
+        floats = _float_params()
+        running = [e for e, _ in planned]
+        for e, cls in planned:
+            vals = overrides_for(e, self.files)
+            vals.setdefault("use_sim_time", True)
+            if e.name == "ptu_bench":
+                if opts.get("profile"):
+                    vals["profile"] = opts["profile"]
+                if opts.get("rate_factor"):
+                    vals["real_time_factor"] = float(opts["rate_factor"])
+                if opts.get("duration"):
+                    vals["on_end"] = "hold"
+            if e.name == "recorder":
+                vals.setdefault("topics", ",".join(record_topics(running)))
+                if opts.get("output"):
+                    vals["output"] = str(opts["output"])
+                elif not vals.get("output"):
+                    stamp = datetime.datetime.now(datetime.timezone.utc).strftime("%Y%m%dT%H%M%SZ")
+                    prof = opts.get("profile") or overrides_for(SUITE_NODES[0], self.files).get("profile", "bench")
+                    vals["output"] = str(Path("out") / f"bench_{prof}_{stamp}")
+            kwargs = dict(parameter_overrides=_to_parameters(vals, floats))
+            if self.context is not None:
+                kwargs["context"] = self.context
+            if e.namespace:
+                kwargs["namespace"] = e.namespace
+            if e.remaps:
+                args = ["--ros-args"]
+                for a, b in e.remaps.items():
+                    args += ["-r", f"{a}:={b}"]
+                kwargs["cli_args"] = args
+            try:
+                node = cls(node_name=e.name, **kwargs)
+            except ValueError as ex:
+                raise ConfigError(f"{e.full_name}: {ex}") from None
+            except Exception as ex:  # noqa: BLE001
+                if not e.optional:
+                    raise
+                self.skipped[e.full_name] = f"failed to start ({type(ex).__name__}: {ex})"
+                self.log(f"notice: {e.full_name} skipped: {self.skipped[e.full_name]}")
+                continue
+            self.nodes[e.full_name] = node
+            self.entries.append(e)
+            if e.name == "ptu_bench":
+                self.bench = node
+            if e.name == "recorder":
+                self.recorder = node
+
+    def destroy(self) -> None:
+        if self.recorder is not None:
+            self.recorder.close()
+        for n in self.nodes.values():
+            try:
+                n.destroy_node()
+            except Exception:  # noqa: BLE001
+                pass
+
+
+class StatusLine:
+    """Counts messages per topic and keeps the latest angles and diagnostic levels (generic, by topic)."""
+
+    def __init__(self, node, entries: list[NodeEntry]):
+        from diagnostic_msgs.msg import DiagnosticArray
+        from geometry_msgs.msg import Vector3Stamped
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from sensor_msgs.msg import Imu, MagneticField
+        self.node = node
+        qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT)
+        self.counts: dict[str, int] = {}
+        self.prev: dict[str, int] = {}
+        self.angles: dict[str, tuple] = {}
+        self.levels: dict[str, int] = {}
+        rate_topics = {"/imu/data_raw": Imu, "/imu/mag": MagneticField, "/ptu/rpy": Vector3Stamped}
+        for e in entries:
+            for t in e.outputs:
+                if t.endswith("imu/data_raw"):
+                    rate_topics["/" + t] = Imu
+        for t, typ in rate_topics.items():
+            self.counts[t] = 0
+            node.create_subscription(typ, t, lambda m, t=t: self._count(t, m), qos)
+        angle_topics = [t for e in entries for t in e.outputs if t.endswith("imu/rpy") or t.endswith("inclination")
+                        or t == "ptu/rpy"]
+        for t in angle_topics:
+            node.create_subscription(Vector3Stamped, "/" + t, lambda m, t=t: self._angle(t, m), qos)
+        node.create_subscription(DiagnosticArray, "/diagnostics", self._diag, qos)
+        self.t_prev = None
+
+    def _count(self, t, m) -> None:
+        self.counts[t] += 1
+        if t == "/ptu/rpy":
+            self._angle("ptu/rpy", m)
+
+    def _angle(self, t, m) -> None:
+        self.angles[t] = (m.vector.x, m.vector.y, m.vector.z)
+
+    def _diag(self, arr) -> None:
+        for s in arr.status:
+            lv = s.level
+            self.levels[s.name.split(":")[0]] = int.from_bytes(lv, "little") if isinstance(lv, bytes) else int(lv)
+
+    def line(self, sim_s: float, rtf: float) -> str:
+        parts = [f"t={sim_s:7.2f}s x{rtf:.1f}"]
+        dt = None if self.t_prev is None else sim_s - self.t_prev
+        rates = []
+        for t, c in self.counts.items():
+            d = c - self.prev.get(t, 0)
+            self.prev[t] = c
+            short = t.strip("/").replace("/imu/data_raw", "").replace("imu/data_raw", "imu").replace(
+                "imu/mag", "mag").replace("ptu/rpy", "ref").replace("channel_", "ch_")
+            rates.append(f"{short} {d / dt:5.1f}Hz" if dt and dt > 0 else f"{short} --")
+        self.t_prev = sim_s
+        parts.append(" ".join(rates))
+        ang = []
+        for t, (r, p, y) in sorted(self.angles.items()):
+            short = t.replace("/imu/rpy", "").replace("/inclination", "").replace("ptu/rpy", "ref")
+            ang.append(f"{short} {math.degrees(r):.1f}/{math.degrees(p):.1f}/{math.degrees(y):.1f}")
+        if ang:
+            parts.append("rpy " + " ".join(ang))
+        if self.levels:
+            worst = max(self.levels.values())
+            names = {0: "OK", 1: "WARN", 2: "ERROR", 3: "STALE"}
+            who = [n for n, lv in self.levels.items() if lv == worst and worst > 0]
+            parts.append("diag " + names.get(worst, "?") + (f" ({', '.join(sorted(who))[:60]})" if who else ""))
+        return " | ".join(parts)
+
+
+def _parse(argv):
+    ap = argparse.ArgumentParser(prog=PROG, description="run the suite (simulated bench) in one process")
+    ap.add_argument("--config", action="append", default=None,
+                    help=f"ROS 2 parameter YAML (repeatable; default {DEFAULT_CONFIG.name})")
+    ap.add_argument("--profile", default=None, help="bench motion profile (see ptu_reference.profiles.PROFILES)")
+    ap.add_argument("--duration", type=float, default=None, help="stop after this many sim seconds")
+    ap.add_argument("--rate-factor", type=float, default=None, help="real-time factor of the bench")
+    ap.add_argument("--output", default=None, help="bag directory to create (default ./out/bench_<profile>_<time>)")
+    ap.add_argument("--no-record", action="store_true", help="do not record a bag")
+    ap.add_argument("--only", default=None, help="comma-separated node names to run (bench+recorder always)")
+    ap.add_argument("--quiet", action="store_true", help="no status line")
+    return ap.parse_args(argv)
+
+
+def _fail(msg: str) -> int:
+    print(f"{PROG}: error: {msg.splitlines()[0]}", file=sys.stderr)
+    return 2
+
+
+def main(args=None) -> int:
+    argv = list(sys.argv[1:] if args is None else args)
+    ns = _parse(argv)
+    try:
+        files = [load_param_file(p) for p in (ns.config or [str(DEFAULT_CONFIG)])]
+    except ConfigError as e:
+        return _fail(str(e))
+    opts: dict[str, Any] = {}
+    for f in files:
+        for key in ("suite_bringup", "/suite_bringup"):
+            opts.update(f.pop(key, {}) or {})
+    if ns.profile:
+        opts["profile"] = ns.profile
+    if ns.duration is not None:
+        if not ns.duration > 0:
+            return _fail(f"--duration must be > 0, got {ns.duration}")
+        opts["duration"] = ns.duration
+    if ns.rate_factor is not None:
+        if not ns.rate_factor > 0:
+            return _fail(f"--rate-factor must be > 0, got {ns.rate_factor}")
+        opts["rate_factor"] = ns.rate_factor
+    if ns.output:
+        if Path(ns.output).exists():
+            return _fail(f"--output {ns.output} exists already")
+        opts["output"] = ns.output
+    if ns.no_record:
+        opts["record"] = False
+    if ns.only:
+        opts["only"] = [x.strip() for x in ns.only.split(",") if x.strip()]
+    if opts.get("profile"):
+        from .profiles import PROFILES
+        if opts["profile"] not in PROFILES:
+            return _fail(f"parameter 'profile': {opts['profile']!r} is not allowed; allowed values: "
+                         + ", ".join(repr(p) for p in PROFILES))
+
+    import rclpy
+    from rclpy.experimental import EventsExecutor
+    from rclpy.node import Node
+
+    rclpy.init(args=["suite-bringup"], signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    stop = {"flag": False}
+
+    def _sig(_n, _f):
+        stop["flag"] = True
+    old = (signal.signal(signal.SIGINT, _sig), signal.signal(signal.SIGTERM, _sig))
+    b = Bringup(files=files, options=opts, log=lambda m: print(m, file=sys.stderr))
+    ex = None
+    rc = 0
+    try:
+        try:
+            b.create()
+        except ConfigError as e:
+            return _fail(str(e))
+        if b.bench is None:
+            return _fail("the bench node is disabled; nothing drives the suite")
+        status_node = Node("bringup_status", parameter_overrides=[])
+        status = StatusLine(status_node, b.entries)
+        ex = EventsExecutor()
+        for n in list(b.nodes.values()) + [status_node]:
+            ex.add_node(n)
+        running = ", ".join(b.nodes)
+        print(f"{PROG}: running {len(b.nodes)} nodes: {running}", file=sys.stderr)
+        if b.recorder is not None:
+            print(f"{PROG}: recording to {b.recorder.output}", file=sys.stderr)
+        start_sim = b.bench.core.bench.start_time_s
+        duration = opts.get("duration")
+        tty = sys.stderr.isatty()
+        next_status = time.monotonic() + 1.0
+        while not stop["flag"]:
+            ex.spin_once(timeout_sec=0.02)
+            sim_elapsed = b.bench.sim_time_s - start_sim
+            if b.bench.finished or (duration is not None and sim_elapsed >= duration):
+                break
+            if not ns.quiet and time.monotonic() >= next_status:
+                next_status = time.monotonic() + 1.0
+                line = status.line(b.bench.sim_time_s, b.bench.core.bench.real_time_factor)
+                print(("\r" + line[:200] + "\x1b[K") if tty else line, end="" if tty else "\n",
+                      file=sys.stderr, flush=True)
+        # deliver what is in flight, then finalise
+        b.bench.timer.cancel()
+        end = time.monotonic() + 1.0
+        while time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.02)
+        if tty and not ns.quiet:
+            print(file=sys.stderr)
+        if b.recorder is not None:
+            path = b.recorder.close()
+            n = b.recorder.message_count
+            print(f"{PROG}: bag written: {path} ({n} messages); read it back with: imu-replay {path} --offline")
+        print(f"{PROG}: done at sim time {b.bench.sim_time_s - start_sim:.2f} s "
+              f"({'interrupted' if stop['flag'] else 'finished'})", file=sys.stderr)
+    finally:
+        signal.signal(signal.SIGINT, old[0])
+        signal.signal(signal.SIGTERM, old[1])
+        b.destroy()
+        if ex is not None:
+            try:
+                ex.shutdown(timeout_sec=1.0)
+            except Exception:  # noqa: BLE001
+                pass
+        if rclpy.ok():
+            rclpy.shutdown()
+    return rc
