@@ -16,6 +16,7 @@ ENTRY_POINTS = [
     "oacp-calibrate = oacp_inclinometer.cli:calibrate_cli",
     "oacp-check-cal = oacp_inclinometer.cli:check_cal",
     "oacp-inclinometer = oacp_inclinometer.node:main",
+    "oacp-bench = oacp_inclinometer.bench:main",
 ]
 
 setup(
