@@ -7,7 +7,8 @@ Offline API (pure-ish: needs only the message packages, no rclpy context)::
     n = replay_offline("bags/dynamic", {"imu/data_raw": on_imu, "imu/mag": on_mag})
     # calls on_imu(t_ns, msg) in log-time order as fast as possible; returns the number of messages fed
 
-CLI ``imu-replay BAG [--rate F] [--loop] [--topics a,b] [--no-clock]`` publishes into the graph;
+CLI ``imu-replay BAG [--rate F] [--loop] [--topics a,b] [--no-clock] [--delay S]`` publishes into the graph
+(messages as recorded, /clock = each message's log time; exits at the end unless --loop);
 ``imu-replay BAG --offline [--export out.npz]`` prints a per-topic summary (and saves the arrays).
 A missing / truncated / non-bag file gives ``imu-replay: error: ...`` and exit status 2.
 """
@@ -67,7 +68,8 @@ def _make_node_class():
         """Publishes a bag's messages at ``rate`` x recorded speed, with /clock; loops if asked."""
 
         def __init__(self, node_name: str = "replay", *, bag: str | Path, rate: float = 1.0, loop: bool = False,
-                     topics: Iterable[str] | None = None, publish_clock: bool = True, **kwargs):
+                     topics: Iterable[str] | None = None, publish_clock: bool = True, delay: float = 0.5,
+                     **kwargs):
             super().__init__(node_name, **kwargs)
             if not rate > 0:
                 raise ValueError(f"parameter 'rate': must be > 0, got {rate!r}")
@@ -89,11 +91,11 @@ def _make_node_class():
             self.published = 0
             self.finished = False
             self._steady = Clock(clock_type=ClockType.STEADY_TIME)
-            self._start = time.monotonic()
+            self._start = time.monotonic() + max(0.0, delay)  # let subscribers connect first
             self.timer = self.create_timer(0.005, self._tick, clock=self._steady)
 
         def _tick(self) -> None:
-            if self.finished:
+            if self.finished or time.monotonic() < self._start:
                 return
             bag_now = self.t_first + int((time.monotonic() - self._start) * self.rate * 1e9)
             last = None
@@ -158,6 +160,7 @@ def main(args=None) -> int:
     ap.add_argument("--loop", action="store_true", help="start over at the end")
     ap.add_argument("--topics", default=None, help="comma-separated topics (default all)")
     ap.add_argument("--no-clock", action="store_true", help="do not publish /clock")
+    ap.add_argument("--delay", type=float, default=0.5, help="wall seconds before the first message (default 0.5)")
     ap.add_argument("--offline", action="store_true", help="no DDS: read the bag into arrays and print a summary")
     ap.add_argument("--export", default=None, help="with --offline: save the arrays to this .npz file")
     ns = ap.parse_args(argv)
@@ -186,7 +189,8 @@ def main(args=None) -> int:
     cls = _make_node_class()
 
     def factory():
-        return cls(bag=ns.bag, rate=ns.rate, loop=ns.loop, topics=topics, publish_clock=not ns.no_clock)
+        return cls(bag=ns.bag, rate=ns.rate, loop=ns.loop, topics=topics, publish_clock=not ns.no_clock,
+                   delay=ns.delay)
     _ = rclpy, EventsExecutor
     print(f"imu-replay: {info.messages} messages, {info.duration:.2f} s at x{ns.rate:g}"
           + (" (loop)" if ns.loop else ""), file=sys.stderr)

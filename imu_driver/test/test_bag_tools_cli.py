@@ -1,0 +1,108 @@
+"""imu-record / imu-replay as real processes: record what a replay publishes, finalise on SIGTERM, compare."""
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from imu_driver.bagio import BagWriter, bag_info, read_messages
+from imu_driver.common.msg_conv import cov_diag, make_imu, make_mag, make_quaternion_stamped, ns_to_stamp
+
+BIN = Path(sys.executable).parent
+
+
+def _bin(name):
+    p = BIN / name
+    if not p.exists():
+        pytest.skip(f"{name} not installed (run scripts/setup.sh)")
+    return str(p)
+
+
+def _source_bag(path: Path, n=240):
+    rng = np.random.default_rng(4)
+    with BagWriter(path) as w:
+        for k in range(n):
+            t = 1_000_000_000 + k * 8_403_361
+            st = ns_to_stamp(t)
+            w.write("/imu/data_raw", t, make_imu(st, "imu_link", rng.normal(size=3), rng.normal(size=3),
+                                                 gyr_cov=cov_diag(0.01), acc_cov=cov_diag(0.1)))
+            if k % 3 == 0:
+                w.write("/imu/mag", t, make_mag(st, "imu_link", rng.normal(size=3) * 1e-5))
+                w.write("/ptu/orientation", t, make_quaternion_stamped(st, "map", [1.0, 0.0, 0.0, 0.0]))
+    return path
+
+
+def _one_line_error(proc):
+    lines = [l for l in proc.stderr.splitlines() if l.strip()]
+    assert proc.returncode == 2, proc.stderr
+    assert len(lines) == 1 and "Traceback" not in proc.stderr, proc.stderr
+    return lines[0]
+
+
+def test_record_replay_round_trip_and_sigterm(tmp_path):
+    src = _source_bag(tmp_path / "src")
+    out = tmp_path / "rec"
+    env = dict(os.environ)
+    rec = subprocess.Popen([_bin("imu-record"), "-o", str(out), "--topics", "imu/data_raw,imu/mag,ptu/orientation"],
+                           env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        time.sleep(1.5)
+        rp = subprocess.run([_bin("imu-replay"), str(src), "--rate", "4", "--delay", "1.5"], env=env,
+                            capture_output=True, text=True, timeout=60)
+        assert rp.returncode == 0, rp.stderr
+        time.sleep(1.0)
+    finally:
+        rec.send_signal(signal.SIGTERM)
+        _, err = rec.communicate(timeout=30)
+    assert rec.returncode == 0, err
+    assert (out / "metadata.yaml").exists()  # finalised
+    a = [(t.lstrip("/"), s, m) for t, s, m in read_messages(src)]
+    b = [(t.lstrip("/"), s, m) for t, s, m in read_messages(out)]
+    key = lambda x: (x[0], x[1])  # noqa: E731
+    assert sorted(b, key=key) == sorted(a, key=key)  # every message, identical content and log time
+
+
+def test_record_sigint_without_messages_leaves_valid_bag(tmp_path):
+    out = tmp_path / "empty"
+    rec = subprocess.Popen([_bin("imu-record"), "-o", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                           text=True)
+    time.sleep(1.5)
+    rec.send_signal(signal.SIGINT)
+    rec.communicate(timeout=30)
+    assert rec.returncode == 0
+    info = bag_info(out)
+    assert info.messages == 0 and not info.truncated and "/imu/data_raw" in info.topics
+
+
+def test_cli_errors_are_one_line(tmp_path):
+    r = subprocess.run([_bin("imu-replay"), str(tmp_path / "nope")], capture_output=True, text=True, timeout=60)
+    assert "no such file" in _one_line_error(r)
+    (tmp_path / "x.mcap").write_bytes(b"\x00" * 100)
+    r = subprocess.run([_bin("imu-replay"), str(tmp_path / "x.mcap"), "--offline"], capture_output=True, text=True,
+                       timeout=60)
+    assert "not an MCAP" in _one_line_error(r)
+    src = _source_bag(tmp_path / "src", n=20)
+    data = (src / "src.mcap").read_bytes()
+    (tmp_path / "cut.mcap").write_bytes(data[:40])
+    r = subprocess.run([_bin("imu-replay"), str(tmp_path / "cut.mcap")], capture_output=True, text=True, timeout=60)
+    assert "no complete message" in _one_line_error(r)
+    r = subprocess.run([_bin("imu-record"), "-o", str(src)], capture_output=True, text=True, timeout=60)
+    assert "exists" in _one_line_error(r)
+    r = subprocess.run([_bin("imu-replay"), str(src), "--rate", "-1"], capture_output=True, text=True, timeout=60)
+    assert "--rate" in _one_line_error(r)
+
+
+def test_offline_summary_of_truncated_bag(tmp_path):
+    src = _source_bag(tmp_path / "src")
+    data = (src / "src.mcap").read_bytes()
+    (tmp_path / "cut.mcap").write_bytes(data[: len(data) // 2])
+    r = subprocess.run([_bin("imu-replay"), str(tmp_path / "cut.mcap"), "--offline", "--export",
+                        str(tmp_path / "a.npz")], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stderr
+    assert "truncated" in r.stdout and "imu/data_raw" in r.stdout
+    z = np.load(tmp_path / "a.npz")
+    assert 0 < z["imu__data_raw__gyr"].shape[0] < 240

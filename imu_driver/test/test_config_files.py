@@ -1,0 +1,29 @@
+"""Shipped parameter files are exactly the spec output (they cannot drift from the code)."""
+from pathlib import Path
+
+import yaml
+
+from imu_driver.recorder import RecorderParams, config_yaml as recorder_yaml
+from imu_driver.sim import ErrorParams, Lis2dw12Params, Lsm9ds1Params
+from imu_driver.sim_node import SimNodeParams, config_yaml
+
+CONFIG = Path(__file__).resolve().parent.parent / "config"
+
+
+def test_shipped_files_equal_specs():
+    assert (CONFIG / "lsm9ds1_sim.yaml").read_text() == config_yaml("lsm9ds1")
+    assert (CONFIG / "lis2dw12_sim.yaml").read_text() == config_yaml("lis2dw12")
+    assert (CONFIG / "recorder.yaml").read_text() == recorder_yaml()
+
+
+def test_files_are_standard_ros_parameter_yaml():
+    d = yaml.safe_load((CONFIG / "lsm9ds1_sim.yaml").read_text())
+    params = d["lsm9ds1_sim"]["ros__parameters"]
+    names = SimNodeParams.names() + Lsm9ds1Params.names() + ErrorParams.names()
+    assert sorted(params) == sorted(names)
+    assert params["gyro_full_scale_dps"] == 245 and params["odr_hz"] == 119.0
+    d = yaml.safe_load((CONFIG / "lis2dw12_sim.yaml").read_text())
+    assert sorted(d["lis2dw12_sim"]["ros__parameters"]) == sorted(
+        SimNodeParams.names() + Lis2dw12Params.names() + ErrorParams.names())
+    assert sorted(yaml.safe_load((CONFIG / "recorder.yaml").read_text())["recorder"]["ros__parameters"]) == \
+        sorted(RecorderParams.names())
