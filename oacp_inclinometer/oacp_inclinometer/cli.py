@@ -25,7 +25,7 @@ import numpy as np
 
 from .calibration import LUT_KEYS, build_lut, derive_chamber_table, derive_tco
 from .core import Inclinometer
-from .params import GRAVITY, InclinometerParams
+from .params import InclinometerParams
 from .store import Calibration, CalibrationError, load, save
 from .tilt import channels_from_acc
 

@@ -5,7 +5,6 @@ once with N samples gives exactly the same numbers as calling it N times with on
 """
 from __future__ import annotations
 
-import numpy as np
 from numba import njit
 
 __all__ = ["lp_kernel", "oacp_kernel", "LP_STATE", "OACP_STATE"]

@@ -1,7 +1,6 @@
 """Calibration store: CRC32 round-trip, refusal of corrupted / truncated / wrong-version files (API and
 the `oacp-check-cal` tool: one line, non-zero exit), and `oacp-calibrate` end to end (simulated runs and
 a recorded-run .npz)."""
-import json
 import os
 import subprocess
 import sys
