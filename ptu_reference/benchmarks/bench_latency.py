@@ -43,9 +43,38 @@ def run_rate(rate: float, seconds: float, warmup: float, target: str, params: li
         arrivals[stamp_to_ns(msg.header.stamp)] = time.time_ns()
 
     sub = node.create_subscription(Imu, "imu/data", on_out, qos_profile_sensor_data)
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    diag = {"n": 0, "received": None}
+
+    def on_diag(msg):
+        for st in msg.status:
+            if st.name.startswith("fusion"):
+                kv = {v.key: v.value for v in st.values}
+                if "received" in kv:
+                    diag["received"] = int(kv["received"])
+                    diag["n"] += 1
+
+    node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 50)
+
+    def fresh_diag(timeout=3.0):
+        n0 = diag["n"]
+        end = time.monotonic() + timeout
+        while diag["n"] == n0 and time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.05)
+        return diag["received"] if diag["n"] != n0 else None
     try:
         if not wait_matched(ex, pub, sub, 30.0):
             raise RuntimeError("fusion node did not come up: " + stop_node(proc))
+        # first output = the node is ready (numba kernels loaded/compiled); bounded wait
+        end = time.monotonic() + 180.0
+        while not arrivals and time.monotonic() < end:
+            pub.publish(make_imu(ns_to_stamp(time.time_ns()), "imu_link", [0.0, 0.0, 0.0], [0.0, 0.0, 9.81]))
+            ex.spin_once(timeout_sec=0.1)
+        if not arrivals:
+            raise RuntimeError("fusion node gave no output within 180 s: " + stop_node(proc))
+        arrivals.clear()
+        rx0 = fresh_diag()
         sent: list[int] = []
         state = {"measure_from": None, "cpu0": None, "stop": False}
         period = 1.0 / rate
@@ -76,6 +105,7 @@ def run_rate(rate: float, seconds: float, warmup: float, target: str, params: li
                     sent.append(ns)
                 pub.publish(msg)
                 i += 1
+                state["all"] = i
             state["cpu1"] = (cpu_seconds(proc.pid), time.monotonic())
             state["stop"] = True
 
@@ -87,10 +117,13 @@ def run_rate(rate: float, seconds: float, warmup: float, target: str, params: li
         while time.monotonic() < end:
             ex.spin_once(timeout_sec=0.01)
         th.join(5)
+        rx1 = fresh_diag()
+        node_rx = (rx1 - rx0) if (rx0 is not None and rx1 is not None) else None
         lat = [(arrivals[s] - s) * 1e-6 for s in sent if s in arrivals]
         c0, w0 = state["cpu0"]
         c1, w1 = state["cpu1"]
         return {"rate": rate, "sent": len(sent), "received": len(lat), "dropped": len(sent) - len(lat),
+                "node_rx": node_rx, "sent_all": state.get("all", 0),
                 "p50_ms": percentile(lat, 50), "p99_ms": percentile(lat, 99),
                 "max_ms": float(max(lat)) if lat else float("nan"), "cpu_pct": 100.0 * (c1 - c0) / (w1 - w0),
                 "seconds": seconds}
@@ -111,11 +144,16 @@ def main(argv=None):
     rows = [run_rate(float(r), a.seconds, a.warmup, a.node, a.p) for r in a.rates.split(",")]
     print(f"Node latency ({a.node} {' '.join(a.p)}), stamp -> arrival at a subscriber, {a.seconds:.0f} s per rate, "
           f"{os.cpu_count()} CPU(s)\n")
-    print("| input rate [Hz] | sent | dropped | p50 [ms] | p99 [ms] | max [ms] | node CPU [%] |")
-    print("|---:|---:|---:|---:|---:|---:|---:|")
+    print("| input rate [Hz] | sent | dropped at subscriber | lost at node input | p50 [ms] | p99 [ms] | max [ms] "
+          "| node CPU [%] |")
+    print("|---:|---:|---:|---:|---:|---:|---:|---:|")
     for r in rows:
-        print(f"| {r['rate']:g} | {r['sent']} | {r['dropped']} | {r['p50_ms']:.3f} | {r['p99_ms']:.3f} | "
+        din = "?" if r["node_rx"] is None else f"{100.0 * (r['sent_all'] - r['node_rx']) / r['sent_all']:.1f} %"
+        print(f"| {r['rate']:g} | {r['sent']} | {r['dropped']} | {din} | {r['p50_ms']:.3f} | {r['p99_ms']:.3f} | "
               f"{r['max_ms']:.3f} | {r['cpu_pct']:.1f} |")
+    print("\nDropped = inputs without an output at the subscriber; 'lost at node input' = share of all published inputs "
+          "(warm-up included) that the node's /diagnostics 'received' counter never saw. QoS: sensor data (best effort) "
+          "both ways.")
     return 0
 
 

@@ -168,6 +168,19 @@ def _task(args):
     return name, mode, t.name, m, e
 
 
+def warm_up(algos: list[Algorithm], modes=MODES) -> None:
+    """Run every algorithm once on a few samples in this process, so numba compiles (or loads its cache)
+    once here and forked workers inherit the compiled kernels instead of compiling each on their own."""
+    n = 300
+    gyr = np.zeros((n, 3))
+    acc = np.tile([0.0, 0.0, 9.81], (n, 1))
+    mag = np.tile([0.0, 20.0, -40.0], (n, 1))
+    for a in algos:
+        for m in modes:
+            if m in a.modes:
+                a.run(gyr, acc, mag, 100.0, m)
+
+
 def run_benchmark(paths: list[str], algos: list[Algorithm], modes=MODES, *, jobs: int = 1,
                   params: dict[str, dict] | None = None, keep_errors: bool = False, progress: bool = True,
                   head: float | None = None, desc: str = "broad"):
@@ -191,6 +204,7 @@ def run_benchmark(paths: list[str], algos: list[Algorithm], modes=MODES, *, jobs
             it = map(_task, tasks)
             pool = None
         else:
+            warm_up(algos, modes)
             pool = mp.get_context("fork").Pool(min(jobs, len(tasks)))
             it = pool.imap_unordered(_task, tasks, chunksize=1)
         try:

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from .broad import mean_metrics
-from .runner import Algorithm, _task
+from .runner import Algorithm, _task, warm_up
 
 __all__ = ["parse_grid", "default_grid", "grid_points", "grid_search", "node_yaml", "DEFAULT_GRIDS",
            "TuneError", "spec_for"]
@@ -133,7 +133,11 @@ def grid_search(alg: Algorithm, paths: list[str], mode: str, points: list[dict],
     per: list[dict] = [dict() for _ in points]
     bar = tqdm(total=len(tasks), desc=f"tune {alg.name}/{mode}", unit="run", disable=not progress,
                file=sys.stderr, dynamic_ncols=True)
-    pool = mp.get_context("fork").Pool(min(jobs, len(tasks))) if jobs > 1 and len(tasks) > 1 else None
+    if jobs > 1 and len(tasks) > 1:
+        warm_up([alg], (mode,))  # compile once here, not in every forked worker
+        pool = mp.get_context("fork").Pool(min(jobs, len(tasks)))
+    else:
+        pool = None
     try:
         it = pool.imap_unordered(_indexed, tasks, chunksize=1) if pool else map(_indexed, tasks)
         for i, tname, m in it:
