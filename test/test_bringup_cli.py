@@ -1,0 +1,58 @@
+"""Workspace: ``suite-bringup`` (what scripts/bench.sh runs) records a bag the replay tool reads back;
+Ctrl-C ends it cleanly with the bag finalised."""
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from imu_driver.bagio import bag_info, read_arrays
+
+EXE = Path(sys.executable).parent / "suite-bringup"
+REPLAY = Path(sys.executable).parent / "imu-replay"
+
+
+def _need():
+    if not EXE.exists() or not REPLAY.exists():
+        pytest.skip("console scripts not installed (scripts/setup.sh)")
+
+
+def test_bringup_duration_records_a_bag_that_replays(tmp_path):
+    _need()
+    out = tmp_path / "run"
+    r = subprocess.run([str(EXE), "--duration", "3", "--rate-factor", "2", "--output", str(out), "--quiet"],
+                       capture_output=True, text=True, timeout=240)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert "Traceback" not in r.stderr
+    assert f"bag written: {out}" in r.stdout
+    info = bag_info(out)
+    assert not info.truncated and (out / "metadata.yaml").exists()
+    n = {t.lstrip("/"): c for t, (_, c) in info.topics.items()}
+    assert n["imu/data_raw"] >= 2.5 * 119 and n["imu/mag"] >= 2.5 * 80
+    assert n["channel_a/imu/data_raw"] >= 2.5 * 50 and n["channel_b/imu/data_raw"] >= 2.5 * 50
+    assert n["ptu/orientation"] >= 2.5 * 119
+    a = read_arrays(out, ["imu/data_raw"])["imu/data_raw"]
+    k = (a["t_ns"] * 119e-9).round()
+    assert ((k[1:] - k[:-1]) == 1).all()  # no sample lost between the simulator and the recorder
+    rr = subprocess.run([str(REPLAY), str(out), "--offline"], capture_output=True, text=True, timeout=120)
+    assert rr.returncode == 0 and "imu/data_raw" in rr.stdout, rr.stderr
+
+
+def test_bringup_ctrl_c_finalises(tmp_path):
+    _need()
+    out = tmp_path / "run"
+    p = subprocess.Popen([str(EXE), "--profile", "static", "--output", str(out), "--quiet", "--only",
+                          "lsm9ds1_sim"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and not (out / f"{out.name}.mcap").exists():
+        time.sleep(0.2)
+    time.sleep(3.0)
+    p.send_signal(signal.SIGINT)
+    so, se = p.communicate(timeout=60)
+    assert p.returncode == 0, se[-2000:]
+    assert "interrupted" in se and "Traceback" not in se
+    info = bag_info(out)
+    assert not info.truncated and info.topics["/imu/data_raw"][1] > 100
