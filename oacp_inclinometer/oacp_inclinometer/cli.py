@@ -4,12 +4,16 @@
     Verifies calibration store files; prints one line per file.  A refused file (bad CRC, wrong version,
     truncated body, unreadable) prints ``oacp-check-cal: error: FILE: <reason>`` and the exit status is 1.
 
-``oacp-calibrate -o OUT (--run RUN.npz | --simulate) [--chamber CHAMBER.npz] ...``
+``oacp-calibrate -o OUT (--run RUN.npz | --bag BAG | --simulate) [--chamber CHAMBER.npz | --chamber-bag BAG] ...``
     Derives the LUT tables and the temperature calibration and writes the store.
 
     * ``--run``: a recorded stepping run, ``.npz`` with ``t`` (N,) s, ``acc`` (N,3) m/s² (REP-103 sensor
       frame), ``ref_roll_deg`` and ``ref_pitch_deg`` (N,), optional ``temperature`` (N,) °C.  The roll table
       uses the rests with reference pitch 0, the pitch table the rests with reference roll 0.
+    * ``--bag``: a recorded rosbag2/MCAP (``imu-record``): ``--imu-topic`` (sensor_msgs/Imu, default
+      ``imu/data_raw``), ``--temperature-topic`` (default ``imu/temperature``) and ``--reference-topic``
+      (geometry_msgs/Vector3Stamped roll/pitch/yaw in rad, default ``ptu/rpy``; held to the IMU stamps).
+      ``--chamber-bag`` reads the same IMU / temperature topics from a chamber-run bag.
     * ``--chamber``: a recorded climatic-chamber run (static sensor, temperature ramp), ``.npz`` with ``acc``
       and ``temperature``; gives the B_n table (``--temperature-model table``) or one TCO per axis (``tco``).
     * ``--simulate``: no files; simulates a LIS2DW12 (``imu_driver.sim``, with offset, gain error,
@@ -149,12 +153,41 @@ def _load_npz(path: str, need: tuple[str, ...]) -> dict:
     return d
 
 
+def _load_bag(path: str, imu_topic: str, temp_topic: str, ref_topic: str | None) -> dict:
+    from imu_driver.bagio import read_arrays
+    topics = [imu_topic, temp_topic] + ([ref_topic] if ref_topic else [])
+    arr = read_arrays(path, topics)
+    key = lambda s: s.lstrip("/")  # noqa: E731
+    if key(imu_topic) not in arr:
+        raise ValueError(f"{path}: no messages on {imu_topic}")
+    imu = arr[key(imu_topic)]
+    t = imu["t"]
+    out = {"t": t, "acc": imu["acc"]}
+    if key(temp_topic) in arr and arr[key(temp_topic)]["t"].size:
+        tt = arr[key(temp_topic)]
+        out["temperature"] = np.interp(t, tt["t"], tt["temperature"])
+    if ref_topic:
+        if key(ref_topic) not in arr:
+            raise ValueError(f"{path}: no messages on {ref_topic}")
+        rr = arr[key(ref_topic)]
+        idx = np.clip(np.searchsorted(rr["t"], t + 1e-9, side="right") - 1, 0, rr["t"].size - 1)
+        out["ref_roll_deg"] = np.degrees(rr["vec"][idx, 0])
+        out["ref_pitch_deg"] = np.degrees(rr["vec"][idx, 1])
+    return out
+
+
 def calibrate_main(argv=None) -> int:
     ap = _Parser(prog="oacp-calibrate", description="derive the LUT / temperature calibration and write the store")
     src = ap.add_mutually_exclusive_group(required=True)
     src.add_argument("--run", help="recorded stepping run (.npz: t, acc, ref_roll_deg, ref_pitch_deg[, temperature])")
+    src.add_argument("--bag", help="recorded rosbag2 / MCAP with IMU, temperature and reference topics")
     src.add_argument("--simulate", action="store_true", help="simulate the runs with imu_driver.sim (LIS2DW12)")
-    ap.add_argument("--chamber", help="recorded chamber run (.npz: acc, temperature)")
+    ch = ap.add_mutually_exclusive_group()
+    ch.add_argument("--chamber", help="recorded chamber run (.npz: acc, temperature)")
+    ch.add_argument("--chamber-bag", help="recorded chamber run (rosbag2 / MCAP)")
+    ap.add_argument("--imu-topic", default="imu/data_raw")
+    ap.add_argument("--temperature-topic", default="imu/temperature")
+    ap.add_argument("--reference-topic", default="ptu/rpy")
     ap.add_argument("-o", "--output", required=True, help="calibration file to write")
     ap.add_argument("--key", default="acc", choices=LUT_KEYS, help="LUT key (default: acc, the thesis)")
     ap.add_argument("--temperature-model", default="table", choices=("table", "tco", "none"))
@@ -174,9 +207,19 @@ def calibrate_main(argv=None) -> int:
             run, chamber = simulate_calibration_runs(a.step, a.seed)
             source = f"simulated LIS2DW12 seed {a.seed}, step {a.step:g} deg"
         else:
-            run = _load_npz(a.run, ("t", "acc", "ref_roll_deg", "ref_pitch_deg"))
-            chamber = _load_npz(a.chamber, ("acc", "temperature")) if a.chamber else None
-            source = a.run + (f" + {a.chamber}" if a.chamber else "")
+            if a.bag:
+                run = _load_bag(a.bag, a.imu_topic, a.temperature_topic, a.reference_topic)
+            else:
+                run = _load_npz(a.run, ("t", "acc", "ref_roll_deg", "ref_pitch_deg"))
+            chamber = None
+            if a.chamber:
+                chamber = _load_npz(a.chamber, ("acc", "temperature"))
+            elif a.chamber_bag:
+                chamber = _load_bag(a.chamber_bag, a.imu_topic, a.temperature_topic, None)
+                if "temperature" not in chamber:
+                    raise ValueError(f"{a.chamber_bag}: no messages on {a.temperature_topic}")
+            src_chamber = a.chamber or a.chamber_bag
+            source = (a.bag or a.run) + (f" + {src_chamber}" if src_chamber else "")
         cal = calibrate(run, chamber, params=params, key=a.key, temperature_model=a.temperature_model,
                         settle=a.settle, source=source)
         save(a.output, cal)

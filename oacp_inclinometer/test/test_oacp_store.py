@@ -128,3 +128,44 @@ def test_oacp_calibrate_recorded_and_simulated_runs(tmp_path, capsys):
     capsys.readouterr()
     assert calibrate_main(["--simulate", "--step", "0", "-o", str(out2)]) == 1
     assert "--step" in capsys.readouterr().err
+
+
+def test_oacp_calibrate_from_recorded_bags(tmp_path):
+    """Simulated runs written as rosbag2/MCAP (as imu-record would) -> oacp-calibrate --bag -> a store that
+    equals the one derived from the same data as arrays."""
+    from imu_driver.bagio import BagWriter
+    from imu_driver.common.msg_conv import make_imu, make_temperature, make_vector3_stamped, ns_to_stamp
+    run, chamber = simulate_calibration_runs(step=30.0, seed=5, chamber_duration=120.0)
+
+    def write(path, d, with_ref):
+        with BagWriter(str(path)) as w:
+            w.add_topic("/imu/data_raw", "sensor_msgs/msg/Imu")
+            w.add_topic("/imu/temperature", "sensor_msgs/msg/Temperature")
+            if with_ref:
+                w.add_topic("/ptu/rpy", "geometry_msgs/msg/Vector3Stamped")
+            for i in range(d["t"].size):
+                ns = int(round(d["t"][i] * 1e9))
+                st = ns_to_stamp(ns)
+                if with_ref:
+                    w.write("/ptu/rpy", ns, make_vector3_stamped(st, "ptu", np.radians(
+                        [d["ref_roll_deg"][i], d["ref_pitch_deg"][i], 0.0])))
+                m = make_imu(st, "imu_link", (0.0, 0.0, 0.0), d["acc"][i])
+                m.angular_velocity_covariance = [-1.0] + [0.0] * 8
+                w.write("/imu/data_raw", ns, m)
+                if i % 10 == 0:
+                    w.write("/imu/temperature", ns, make_temperature(st, "imu_link", float(d["temperature"][i])))
+
+    write(tmp_path / "sweep", run, True)
+    write(tmp_path / "chamber", chamber, False)
+    out = tmp_path / "bag.oacpcal"
+    assert calibrate_main(["--bag", str(tmp_path / "sweep"), "--chamber-bag", str(tmp_path / "chamber"),
+                           "-o", str(out)]) == 0
+    cal = store.load(str(out))
+    assert cal.lut.roll.keys.size == 7 and cal.lut.pitch.keys.size == 7
+    np.testing.assert_allclose(cal.lut.roll.angles_deg, np.arange(-90.0, 91.0, 30.0), atol=1e-6)
+    from oacp_inclinometer.cli import calibrate
+    from oacp_inclinometer.params import InclinometerParams
+    ref = calibrate(run, chamber, params=InclinometerParams(lp_mode="f_cut", lp_f_cut=10.0))
+    np.testing.assert_allclose(cal.lut.roll.keys, ref.lut.roll.keys, atol=2e-4)      # temperature held vs every sample
+    np.testing.assert_allclose(cal.temperature.B, ref.temperature.B, atol=2e-5)
+    assert calibrate_main(["--bag", str(tmp_path / "sweep"), "--reference-topic", "nope", "-o", str(out)]) == 1
