@@ -13,6 +13,9 @@ os.chdir(HERE)  # colcon and pip both build from here; make relative data paths 
 PACKAGE = "redundancy_monitor"
 
 ENTRY_POINTS = [
+    "redundancy-monitor = redundancy_monitor.node:main",
+    "redundancy-fieldlog = redundancy_monitor.cli:main",
+    "redundancy-bench = redundancy_monitor.benchmarks.bench_fieldlog:main",
 ]
 
 setup(

@@ -40,7 +40,10 @@ def encode_vector3_stamped(t_ns: np.ndarray, vec: np.ndarray, frame_id: str) -> 
     dt = _layout(len(fb))
     a = np.zeros(len(t_ns), dt)
     a["encap"] = np.void(_ENCAP)
-    a["sec"] = t_ns // 1_000_000_000
+    sec = t_ns // 1_000_000_000
+    if len(sec) and (sec.min() < -2 ** 31 or sec.max() >= 2 ** 31):
+        raise ValueError("stamp out of the builtin_interfaces/Time range (int32 seconds)")
+    a["sec"] = sec
     a["nsec"] = t_ns % 1_000_000_000
     a["slen"] = len(fb) + 1
     a["frame"] = fb
@@ -65,13 +68,14 @@ def decode_vector3_stamped(msgs: list[bytes]):
     dt = _layout(slen - 1)
     if all(len(m) == dt.itemsize for m in msgs):
         a = np.frombuffer(b"".join(msgs), dtype=dt)
-        if np.any(a["slen"] != slen):
-            raise ValueError("inconsistent frame ids in one topic")
-        t = a["sec"].astype(np.int64) * 1_000_000_000 + a["nsec"].astype(np.int64)
-        return t, np.column_stack([a["x"], a["y"], a["z"]]), first[16:16 + slen - 1].decode()
+        if np.all(a["slen"] == slen):
+            t = a["sec"].astype(np.int64) * 1_000_000_000 + a["nsec"].astype(np.int64)
+            return t, np.column_stack([a["x"], a["y"], a["z"]]), first[16:16 + slen - 1].decode()
     t = np.zeros(n, np.int64)
     v = np.zeros((n, 3))
     for i, m in enumerate(msgs):  # frame ids of different lengths: slow path
+        if len(m) < 16:
+            raise ValueError("truncated Vector3Stamped message")
         sec, nsec, sl = struct.unpack_from("<iII", m, 4)
         off = 4 + ((12 + sl + 7) // 8) * 8
         t[i] = sec * 1_000_000_000 + nsec

@@ -294,6 +294,8 @@ def _plot(rows, path: Path) -> None:
         for x, y in zip(days + (k - 1) * w, v):
             ax1.text(x, max(y, 0.6), str(int(y)), ha="center", va="bottom", fontsize=7)
     ax1.set_yscale("symlog", linthresh=1.0)
+    top = max([1] + [r[k] for r in rows for k in ("warnings", "faults", "errors")])
+    ax1.set_ylim(0.0, top * 3.0)
     ax1.set_xlabel("day")
     ax1.set_ylabel("count per day")
     ax1.set_xticks(days)
@@ -325,7 +327,10 @@ def _plot(rows, path: Path) -> None:
 
 def main(argv=None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as e:   # --help (0) or a usage error (2, already printed as one line)
+        return int(e.code or 0)
     try:
         if args.cmd == "generate":
             return cmd_generate(args)

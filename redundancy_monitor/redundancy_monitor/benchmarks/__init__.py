@@ -1,0 +1,1 @@
+"""Benchmark scripts of redundancy_monitor (print figures; not timed tests)."""
