@@ -36,6 +36,24 @@ def _source_bag(path: Path, n=240):
     return path
 
 
+def _start_recorder(args):
+    """Start imu-record and wait (bounded) until it logs that it is recording (signal handlers installed)."""
+    import threading
+    proc = subprocess.Popen([_bin("imu-record"), *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    lines = []
+    ready = threading.Event()
+
+    def pump():
+        for line in proc.stderr:
+            lines.append(line)
+            if "recording" in line:
+                ready.set()
+    th = threading.Thread(target=pump, daemon=True)
+    th.start()
+    assert ready.wait(60), "".join(lines)
+    return proc, lines, th
+
+
 def _one_line_error(proc):
     lines = [l for l in proc.stderr.splitlines() if l.strip()]
     assert proc.returncode == 2, proc.stderr
@@ -47,18 +65,17 @@ def test_record_replay_round_trip_and_sigterm(tmp_path):
     src = _source_bag(tmp_path / "src")
     out = tmp_path / "rec"
     env = dict(os.environ)
-    rec = subprocess.Popen([_bin("imu-record"), "-o", str(out), "--topics", "imu/data_raw,imu/mag,ptu/orientation"],
-                           env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    rec, lines, th = _start_recorder(["-o", str(out), "--topics", "imu/data_raw,imu/mag,ptu/orientation"])
     try:
-        time.sleep(1.5)
         rp = subprocess.run([_bin("imu-replay"), str(src), "--rate", "4", "--delay", "1.5"], env=env,
                             capture_output=True, text=True, timeout=60)
         assert rp.returncode == 0, rp.stderr
         time.sleep(1.0)
     finally:
         rec.send_signal(signal.SIGTERM)
-        _, err = rec.communicate(timeout=30)
-    assert rec.returncode == 0, err
+        rec.wait(timeout=30)
+        th.join(5)
+    assert rec.returncode == 0, "".join(lines)
     assert (out / "metadata.yaml").exists()  # finalised
     a = [(t.lstrip("/"), s, m) for t, s, m in read_messages(src)]
     b = [(t.lstrip("/"), s, m) for t, s, m in read_messages(out)]
@@ -68,12 +85,10 @@ def test_record_replay_round_trip_and_sigterm(tmp_path):
 
 def test_record_sigint_without_messages_leaves_valid_bag(tmp_path):
     out = tmp_path / "empty"
-    rec = subprocess.Popen([_bin("imu-record"), "-o", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                           text=True)
-    time.sleep(1.5)
+    rec, lines, th = _start_recorder(["-o", str(out)])
     rec.send_signal(signal.SIGINT)
-    rec.communicate(timeout=30)
-    assert rec.returncode == 0
+    rec.wait(timeout=30)
+    assert rec.returncode == 0, "".join(lines)
     info = bag_info(out)
     assert info.messages == 0 and not info.truncated and "/imu/data_raw" in info.topics
 
