@@ -69,7 +69,7 @@ def _make_node_class():
 
         def __init__(self, node_name: str = "replay", *, bag: str | Path, rate: float = 1.0, loop: bool = False,
                      topics: Iterable[str] | None = None, publish_clock: bool = True, delay: float = 0.5,
-                     **kwargs):
+                     wait_for_subscribers: float = 0.0, **kwargs):
             super().__init__(node_name, **kwargs)
             if not rate > 0:
                 raise ValueError(f"parameter 'rate': must be > 0, got {rate!r}")
@@ -92,9 +92,18 @@ def _make_node_class():
             self.finished = False
             self._steady = Clock(clock_type=ClockType.STEADY_TIME)
             self._start = time.monotonic() + max(0.0, delay)  # let subscribers connect first
+            self._wait_until = time.monotonic() + max(0.0, wait_for_subscribers)
+            self._delay = max(0.0, delay)
+            self._waiting = wait_for_subscribers > 0
             self.timer = self.create_timer(0.005, self._tick, clock=self._steady)
 
         def _tick(self) -> None:
+            if self._waiting:
+                now = time.monotonic()
+                if now < self._wait_until and not all(p.get_subscription_count() > 0 for p in self.pubs.values()):
+                    return
+                self._waiting = False
+                self._start = now + self._delay
             if self.finished or time.monotonic() < self._start:
                 return
             bag_now = self.t_first + int((time.monotonic() - self._start) * self.rate * 1e9)
@@ -161,6 +170,8 @@ def main(args=None) -> int:
     ap.add_argument("--topics", default=None, help="comma-separated topics (default all)")
     ap.add_argument("--no-clock", action="store_true", help="do not publish /clock")
     ap.add_argument("--delay", type=float, default=0.5, help="wall seconds before the first message (default 0.5)")
+    ap.add_argument("--wait-for-subscribers", type=float, default=0.0, metavar="S",
+                    help="wait up to S wall seconds until every topic has a subscriber, then --delay")
     ap.add_argument("--offline", action="store_true", help="no DDS: read the bag into arrays and print a summary")
     ap.add_argument("--export", default=None, help="with --offline: save the arrays to this .npz file")
     ns = ap.parse_args(argv)
@@ -190,7 +201,7 @@ def main(args=None) -> int:
 
     def factory():
         return cls(bag=ns.bag, rate=ns.rate, loop=ns.loop, topics=topics, publish_clock=not ns.no_clock,
-                   delay=ns.delay)
+                   delay=ns.delay, wait_for_subscribers=ns.wait_for_subscribers)
     _ = rclpy, EventsExecutor
     print(f"imu-replay: {info.messages} messages, {info.duration:.2f} s at x{ns.rate:g}"
           + (" (loop)" if ns.loop else ""), file=sys.stderr)

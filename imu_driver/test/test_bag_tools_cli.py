@@ -67,7 +67,8 @@ def test_record_replay_round_trip_and_sigterm(tmp_path):
     env = dict(os.environ)
     rec, lines, th = _start_recorder(["-o", str(out), "--topics", "imu/data_raw,imu/mag,ptu/orientation"])
     try:
-        rp = subprocess.run([_bin("imu-replay"), str(src), "--rate", "4", "--delay", "1.5"], env=env,
+        rp = subprocess.run([_bin("imu-replay"), str(src), "--rate", "4", "--delay", "1.0",
+                             "--wait-for-subscribers", "30"], env=env,
                             capture_output=True, text=True, timeout=60)
         assert rp.returncode == 0, rp.stderr
         time.sleep(1.0)
