@@ -1,6 +1,6 @@
 """Throughput benchmark (console script ``oacp-bench``): the batch path vs the per-sample path of the same
 core, and a plain-Python loop of LP + OACP (the peer), measured in the same run on a simulated LIS2DW12
-signal.  Prints samples/s and ratios.
+signal.  Prints samples/s (CPU time of this process, robust to a loaded machine) and ratios.
 
     oacp-bench [--seconds 600] [--per-sample 5000]
 """
@@ -68,19 +68,19 @@ def main(argv=None) -> None:
     res = _signal(a.seconds)
     p = InclinometerParams()
     Inclinometer(p).process(res.t[:10], res.acc[:10])           # JIT warm-up
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     r = Inclinometer(p).process(res.t, res.acc)
-    tb = time.perf_counter() - t0
+    tb = time.process_time() - t0
     inc = Inclinometer(p)
     m = min(a.per_sample, res.t.size)
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     for i in range(m):
         inc.update(res.t[i], res.acc[i])
-    ts = (time.perf_counter() - t0) / m * res.t.size
+    ts = (time.process_time() - t0) / m * res.t.size
     ch = channels_from_acc(res.acc)
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     ref = _python_lp_oacp(res.t, ch, p)
-    tp = time.perf_counter() - t0
+    tp = time.process_time() - t0
     diff = np.abs(ref - r.angles["oacp"]).max()
     n = res.t.size
     print(f"{n} samples (all five filters in the core; the peer runs LP + OACP only)")

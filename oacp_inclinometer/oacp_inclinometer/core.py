@@ -163,7 +163,7 @@ class Inclinometer:
         ok = finite & norm_ok
         prev = -np.inf if self.t_last is None else self.t_last
         tt = np.where(ok, t, -np.inf)
-        cm = np.maximum.accumulate(np.r_[prev, tt])[:-1]
+        cm = np.maximum.accumulate(np.concatenate(((prev,), tt)))[:-1]
         mono = t > cm
         acc = ok & mono
         self.counters["nonfinite"] += int(np.count_nonzero(~finite))
@@ -196,9 +196,9 @@ class Inclinometer:
         # split at gaps > max_gap (and at a gap from the previous call)
         tt = t[idx]
         prev = self.t_last
-        gaps = np.diff(np.r_[tt[0] if prev is None else prev, tt]) > self.params.max_gap
+        gaps = np.diff(np.concatenate(((tt[0] if prev is None else prev,), tt))) > self.params.max_gap
         cuts = np.flatnonzero(gaps)
-        seg_bounds = np.r_[0, cuts, idx.size]
+        seg_bounds = np.concatenate(((0,), cuts, (idx.size,)))
         for a, b in zip(seg_bounds[:-1], seg_bounds[1:]):
             if b <= a:
                 continue
@@ -212,7 +212,7 @@ class Inclinometer:
     def _run(self, sl, t, ch_raw, temp, g, res):
         p = self.params
         ts = t[sl]
-        dt = np.diff(np.r_[ts[0] if self.t_last is None else self.t_last, ts])
+        dt = np.diff(np.concatenate(((ts[0] if self.t_last is None else self.t_last,), ts)))
         # temperature: forward-fill the latest reading
         tp = temp[sl].copy()
         if np.isnan(tp[0]):
@@ -257,7 +257,7 @@ class Inclinometer:
         self.oacp_last = ang_o[-1].copy()
         fus = p.fusion_beta * ang_o + (1.0 - p.fusion_beta) * ang_lp
         # Kalman_acc: OACP increments drive the prediction, LP angle is the measurement
-        d_o = np.diff(np.vstack([prev_oacp if had else ang_o[:1], ang_o]), axis=0)
+        d_o = np.diff(np.concatenate(((prev_oacp if had else ang_o[0])[None, :], ang_o)), axis=0)
         with np.errstate(divide="ignore", invalid="ignore"):
             u = np.where(dt[:, None] > 0, d_o / np.where(dt > 0, dt, 1.0)[:, None], 0.0)
         dtc = np.ascontiguousarray(np.maximum(dt, 0.0))

@@ -18,18 +18,17 @@ import numpy as np
 __all__ = ["tilt_single_axis", "tilt_atan2", "tilt", "channels_from_acc", "FORMULAS"]
 
 FORMULAS = ("single_axis", "atan2")
+_SWAP = [1, 0, 2]
 
 
 def channels_from_acc(acc, gravity: float = 9.80665) -> np.ndarray:
     """REP-103 sensor acceleration (..., 3) in m/s² -> thesis channels [X, Y, Z] in g."""
-    a = np.asarray(acc, dtype=float) / gravity
-    return np.stack([a[..., 1], a[..., 0], a[..., 2]], axis=-1)
+    return np.asarray(acc, dtype=float)[..., _SWAP] / gravity
 
 
 def acc_from_channels(ch, gravity: float = 9.80665) -> np.ndarray:
     """Inverse of :func:`channels_from_acc`."""
-    c = np.asarray(ch, dtype=float) * gravity
-    return np.stack([c[..., 1], c[..., 0], c[..., 2]], axis=-1)
+    return np.asarray(ch, dtype=float)[..., _SWAP] * gravity
 
 
 def tilt_single_axis(x, y):
