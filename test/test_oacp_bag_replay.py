@@ -10,7 +10,7 @@ rclpy = pytest.importorskip("rclpy")
 from geometry_msgs.msg import Vector3Stamped  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
-from rclpy.qos import qos_profile_sensor_data  # noqa: E402
+from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 from sensor_msgs.msg import Imu  # noqa: E402
 
 from imu_driver.bagio import read_arrays, read_messages  # noqa: E402
@@ -33,10 +33,12 @@ def test_node_equals_offline_core_on_vibration_bag():
     p = InclinometerParams(lp_mode="f_cut", lp_f_cut=10.0)
     offline = Inclinometer(p).process(arr["t"][:N], arr["acc"][:N])
     with ros_context() as ctx:
-        node = InclinometerNode(context=ctx, parameter_overrides=[Parameter("lp_mode", value="f_cut"),
-                                                                  Parameter("lp_f_cut", value=10.0)])
+        node = InclinometerNode(context=ctx, parameter_overrides=[
+            Parameter("lp_mode", value="f_cut"), Parameter("lp_f_cut", value=10.0),
+            Parameter("qos_overrides./imu/data_raw.subscription.reliability", value="reliable"),
+            Parameter("qos_overrides./imu/data_raw.subscription.depth", value=N)])
         feeder = rclpy.create_node("feeder", context=ctx)
-        pub = feeder.create_publisher(Imu, "imu/data_raw", qos_profile_sensor_data)
+        pub = feeder.create_publisher(Imu, "imu/data_raw", QoSProfile(depth=N, reliability=ReliabilityPolicy.RELIABLE))
         got = {f: [] for f in FILTERS}
         for f in FILTERS:
             feeder.create_subscription(Vector3Stamped, f"inclination/{f}", got[f].append, 1000)
@@ -45,12 +47,10 @@ def test_node_equals_offline_core_on_vibration_bag():
         ex.add_node(feeder)
         try:
             assert spin_until(ex, lambda: pub.get_subscription_count() > 0, 5.0)
-            for m in msgs:
+            for m in msgs:   # reliable QoS: no resends, so no duplicates; wait for each (flow control)
                 before = node.counts["received"]
-                for _ in range(20):
-                    pub.publish(m)
-                    if spin_until(ex, lambda: node.counts["received"] > before, 0.3):
-                        break
+                pub.publish(m)
+                assert spin_until(ex, lambda: node.counts["received"] > before, 10.0)
             assert spin_until(ex, lambda: all(len(v) >= N for v in got.values()), 5.0)
         finally:
             ex.shutdown()

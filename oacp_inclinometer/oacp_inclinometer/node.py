@@ -55,9 +55,11 @@ class InclinometerNode(Node):
         self.pubs = {f: self.create_publisher(Vector3Stamped, f"inclination/{f}", 10)
                      for f in FILTERS if self.enabled[f]}
         self.pub_out = self.create_publisher(Vector3Stamped, "inclination", 10)
-        self.sub_imu = self.create_subscription(Imu, "imu/data_raw", self._on_imu, **sensor_qos_kwargs())
+        # fresh QoS objects (depth 5 = sensor-data default): qos_overrides must not mutate the shared
+        # rclpy qos_profile_sensor_data instance used by other nodes in the same process
+        self.sub_imu = self.create_subscription(Imu, "imu/data_raw", self._on_imu, **sensor_qos_kwargs(5))
         self.sub_temp = self.create_subscription(Temperature, "imu/temperature", self._on_temp,
-                                                 **sensor_qos_kwargs())
+                                                 **sensor_qos_kwargs(5))
         self.counts = {"received": 0, "published": 0, "refused": 0, "bad_temperature": 0}
         self.temperature: float | None = None
         self.temperature_stamp: float | None = None

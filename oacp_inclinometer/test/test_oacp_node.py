@@ -11,7 +11,7 @@ from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from geometry_msgs.msg import Vector3Stamped  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
-from rclpy.qos import qos_profile_sensor_data  # noqa: E402
+from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 from sensor_msgs.msg import Imu, Temperature  # noqa: E402
 
 from imu_driver.common.msg_conv import make_imu, make_temperature, ns_to_stamp  # noqa: E402
@@ -24,6 +24,9 @@ from oacp_inclinometer.node import ERROR, OK, WARN, InclinometerNode  # noqa: E4
 from oacp_inclinometer.params import InclinometerParams  # noqa: E402
 
 ROLL, PITCH = np.radians(12.0), np.radians(-7.0)
+RELIABLE = [Parameter(f"qos_overrides./{t}.subscription.reliability", value="reliable")
+            for t in ("imu/data_raw", "imu/temperature")] + \
+           [Parameter(f"qos_overrides./{t}.subscription.depth", value=100) for t in ("imu/data_raw", "imu/temperature")]
 FILTERS = ("lp", "oacp", "fusion", "kalman_acc", "kalman")
 
 
@@ -38,8 +41,9 @@ class Rig:
     def __init__(self, ctx, node):
         self.node = node
         self.feeder = rclpy.create_node("feeder", context=ctx)
-        self.pub = self.feeder.create_publisher(Imu, "imu/data_raw", qos_profile_sensor_data)
-        self.pub_t = self.feeder.create_publisher(Temperature, "imu/temperature", qos_profile_sensor_data)
+        rel = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+        self.pub = self.feeder.create_publisher(Imu, "imu/data_raw", rel)
+        self.pub_t = self.feeder.create_publisher(Temperature, "imu/temperature", rel)
         self.got = {f: [] for f in FILTERS + ("out",)}
         for f in FILTERS:
             self.feeder.create_subscription(Vector3Stamped, f"inclination/{f}", self.got[f].append, 100)
@@ -59,10 +63,8 @@ class Rig:
         if gyr is None:
             msg.angular_velocity_covariance = [-1.0] + [0.0] * 8
         before = self.node.counts["received"]
-        for _ in range(20):   # best-effort QoS: resend until the node has it
-            self.pub.publish(msg)
-            if spin_until(self.ex, lambda: self.node.counts["received"] > before, 0.3):
-                break
+        self.pub.publish(msg)    # reliable (qos_overrides): no resends, so no duplicates
+        assert spin_until(self.ex, lambda: self.node.counts["received"] > before, 10.0)
         assert self.node.counts["received"] == before + 1
 
     def settle(self, f="out", n=None, timeout=2.0, topics=None):
@@ -83,7 +85,7 @@ class Rig:
 def test_node_topics_values_bad_samples_and_parameters():
     res = _sim()
     with ros_context() as ctx:
-        node = InclinometerNode(context=ctx, parameter_overrides=[Parameter("output_filter", value="fusion"),
+        node = InclinometerNode(context=ctx, parameter_overrides=RELIABLE + [Parameter("output_filter", value="fusion"),
                                                                   Parameter("acc_norm_tolerance", value=0.5)])
         rig = Rig(ctx, node)
         try:
@@ -134,7 +136,7 @@ def test_node_topics_values_bad_samples_and_parameters():
 def test_node_without_gyro_publishes_no_kalman():
     res = _sim("lis2dw12", 50.0, 30)
     with ros_context() as ctx:
-        node = InclinometerNode(context=ctx, parameter_overrides=[Parameter("output_filter", value="kalman")])
+        node = InclinometerNode(context=ctx, parameter_overrides=RELIABLE + [Parameter("output_filter", value="kalman")])
         rig = Rig(ctx, node)
         try:
             for i in range(20):
@@ -165,7 +167,7 @@ def test_node_with_calibration_file_and_refused_file(cal_file, tmp_path):
                            temperature=np.full(n, 60.0))
     res = simulate(traj, "lis2dw12", errors=ErrorParams.from_dict({**SIM_ERRORS, "seed": 9}))
     with ros_context() as ctx:
-        node = InclinometerNode(context=ctx, parameter_overrides=[
+        node = InclinometerNode(context=ctx, parameter_overrides=RELIABLE + [
             Parameter("calibration_file", value=str(cal_file)), Parameter("lp_mode", value="f_cut")])
         rig = Rig(ctx, node)
         try:
@@ -184,7 +186,7 @@ def test_node_with_calibration_file_and_refused_file(cal_file, tmp_path):
     data[-30] ^= 0x20
     bad.write_bytes(bytes(data))
     with ros_context() as ctx:
-        node = InclinometerNode(context=ctx, parameter_overrides=[Parameter("calibration_file", value=str(bad))])
+        node = InclinometerNode(context=ctx, parameter_overrides=RELIABLE + [Parameter("calibration_file", value=str(bad))])
         rig = Rig(ctx, node)
         try:
             for i in range(10):
