@@ -11,7 +11,7 @@ suite_bringup:
   ros__parameters:
     disable: [""]
 
-# the simulated PTU-C46 bench: the default job is finite (about 21 s of sim time, 2 cycles of 0<->90 deg pitch
+# the simulated PTU-C46 bench: the default job is finite (15.9 s of sim time, 2 cycles of 0<->90 deg pitch
 # at 45 deg/s) played at twice real time
 ptu_bench:
   ros__parameters:

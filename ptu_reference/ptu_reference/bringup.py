@@ -277,6 +277,7 @@ class StatusLine:
             node.create_subscription(Vector3Stamped, "/" + t, lambda m, t=t: self._angle(t, m), qos)
         node.create_subscription(DiagnosticArray, "/diagnostics", self._diag, qos)
         self.t_prev = None
+        self.wall_prev = time.monotonic()
 
     def _count(self, t, m) -> None:
         self.counts[t] += 1
@@ -292,8 +293,11 @@ class StatusLine:
             self.levels[s.name.split(":")[0]] = int.from_bytes(lv, "little") if isinstance(lv, bytes) else int(lv)
 
     def line(self, sim_s: float, rtf: float) -> str:
-        parts = [f"t={sim_s:7.2f}s x{rtf:.1f}"]
+        wall = time.monotonic()
         dt = None if self.t_prev is None else sim_s - self.t_prev
+        achieved = dt / (wall - self.wall_prev) if dt is not None and wall > self.wall_prev else 0.0
+        self.wall_prev = wall
+        parts = [f"t={sim_s:7.2f}s x{achieved:.1f}/{rtf:g}"]
         rates = []
         for t, c in self.counts.items():
             d = c - self.prev.get(t, 0)
