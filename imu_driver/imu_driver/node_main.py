@@ -31,10 +31,11 @@ def run_node(cls, args=None, prog: str | None = None) -> int:
     node = None
     rc = 0
     try:
+        from rclpy.exceptions import ParameterException
         try:
             node = cls()
-        except ValueError as e:
-            print(f"{prog}: error: {e}", file=sys.stderr)
+        except (ValueError, ParameterException) as e:
+            print(f"{prog}: error: {str(e).splitlines()[0] if str(e) else type(e).__name__}", file=sys.stderr)
             return 2
         ex = EventsExecutor()
         ex.add_node(node)

@@ -222,9 +222,10 @@ class Bringup:
                 for a, b in e.remaps.items():
                     args += ["-r", f"{a}:={b}"]
                 kwargs["cli_args"] = args
+            from rclpy.exceptions import ParameterException
             try:
                 node = cls(node_name=e.name, **kwargs)
-            except ValueError as ex:
+            except (ValueError, ParameterException) as ex:
                 raise ConfigError(f"{e.full_name}: {ex}") from None
             except Exception as ex:  # noqa: BLE001
                 if not e.optional:

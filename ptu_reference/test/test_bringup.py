@@ -122,3 +122,5 @@ def test_cli_bad_input_one_line(tmp_path):
     bad = _write(tmp_path, "lsm9ds1_sim:\n  ros__parameters: {gyro_full_scale_dps: 300}\n")
     line = _one_line(_cli("--config", str(bad), "--no-record"))
     assert "gyro_full_scale_dps" in line and "245, 500, 2000" in line
+    bad = _write(tmp_path, "lsm9ds1_sim:\n  ros__parameters: {frame_id: 7}\n", "t.yaml")
+    assert "frame_id" in _one_line(_cli("--config", str(bad), "--no-record"))
