@@ -222,9 +222,11 @@ def _fmt(v: Any) -> str:
 
 def sensor_qos_kwargs(depth: int | None = None) -> dict:
     """``create_subscription`` kwargs: sensor-data QoS, overridable via ``qos_overrides.<topic>.subscription``."""
-    qos = qos_profile_sensor_data if depth is None else QoSProfile(
-        depth=depth, reliability=qos_profile_sensor_data.reliability,
-        durability=qos_profile_sensor_data.durability, history=qos_profile_sensor_data.history)
+    # always a fresh profile: rclpy applies qos_overrides to the object in place, so handing out the
+    # shared qos_profile_sensor_data would leak one node's override into every node of the process
+    qos = QoSProfile(depth=qos_profile_sensor_data.depth if depth is None else depth,
+                     reliability=qos_profile_sensor_data.reliability,
+                     durability=qos_profile_sensor_data.durability, history=qos_profile_sensor_data.history)
     return {"qos_profile": qos, "qos_overriding_options": QoSOverridingOptions.with_default_policies()}
 
 
