@@ -122,13 +122,15 @@ def _keyframes(rng: np.random.Generator, duration_s: float, idle_first_s: float)
     return np.array(kt), np.radians(kr), np.radians(kp)
 
 
-def _interp(kt, kv, tau):
+def _interp(kt, kv, tau, i=None, rates=True):
     """Cosine (C1, zero slope at keyframes) interpolation of keyframes at activity times ``tau``."""
-    i = np.clip(np.searchsorted(kt, tau, side="right") - 1, 0, len(kt) - 2)
+    if i is None:
+        i = np.clip(np.searchsorted(kt, tau, side="right") - 1, 0, len(kt) - 2)
     dt = kt[i + 1] - kt[i]
     u = np.clip((tau - kt[i]) / dt, 0.0, 1.0)
-    v = kv[i] + (kv[i + 1] - kv[i]) * 0.5 * (1.0 - np.cos(np.pi * u))
-    dv = (kv[i + 1] - kv[i]) * 0.5 * np.pi * np.sin(np.pi * u) / dt
+    dk = kv[i + 1] - kv[i]
+    v = kv[i] + dk * 0.5 * (1.0 - np.cos(np.pi * u))
+    dv = dk * 0.5 * np.pi * np.sin(np.pi * u) / dt if rates else None
     return v, dv
 
 
@@ -162,11 +164,15 @@ class ChannelLog:
     ch: np.ndarray = None
     t_merged: np.ndarray = None
 
-    def truth(self, t_s, rests=()):
-        """True (roll, pitch) [rad] and their rates [rad/s] at scenario times ``t_s``."""
-        tau = activity_time(np.asarray(t_s, float), rests)
-        r, dr = _interp(self.kt, self.kr, tau)
-        p, dp = _interp(self.kt, self.kp, tau)
+    def truth(self, t_s, rests=(), rates: bool = True):
+        """True (roll, pitch) [rad] and their rates [rad/s] (None unless ``rates``) at scenario times ``t_s``."""
+        t_s = np.asarray(t_s, float)
+        tau = activity_time(t_s, rests)
+        i = np.clip(np.searchsorted(self.kt, tau, side="right") - 1, 0, len(self.kt) - 2)
+        r, dr = _interp(self.kt, self.kr, tau, i, rates)
+        p, dp = _interp(self.kt, self.kp, tau, i, rates)
+        if not rates:
+            return np.column_stack([r, p]), None
         moving = np.ones_like(tau)
         for r0, r1 in rests:
             moving[(t_s >= r0) & (t_s < r1)] = 0.0
@@ -175,14 +181,14 @@ class ChannelLog:
     def channel_values(self, c: int, rests=(), i0: int = 0) -> np.ndarray:
         """Values (n_c - i0, 2) [rad] of channel ``c`` from sample ``i0`` on, for the given rests."""
         tr = self.t_rel[c][i0:]
-        tv, _ = self.truth(tr, rests)
-        tl, _ = self.truth(tr - self.lag[c], rests)
+        tv, _ = self.truth(tr, rests, rates=False)
+        tl, _ = self.truth(tr - self.lag[c], rests, rates=False)
         bound = CHANNEL_ERROR_BOUND_DEG * D2R * 0.995
         nominal = np.clip(tl - tv + self.err[c][i0:], -bound, bound)  # lag + bias + drift + noise, in budget
         v = tv + nominal + self.fault_add[c][i0:]
         dl = self.delay[c][i0:]
         if np.any(dl):
-            tq, _ = self.truth(tr - self.lag[c] - dl, rests)
+            tq, _ = self.truth(tr - self.lag[c] - dl, rests, rates=False)
             v += tq - tl
         for f0, f1 in self.frozen[c]:
             if f1 > i0:
@@ -198,6 +204,7 @@ class ChannelLog:
         ``since_s``: only samples stamped at or after it can have changed since the last render (a rest
         added at ``since_s``); the cached values before it are reused.
         """
+        self._cache_rests = list(rests)
         if self.order is None or since_s is None:
             self._cache_v = [None, None]
             self._cache_v[0] = self.channel_values(0, rests)
@@ -228,7 +235,9 @@ class ChannelLog:
 
     def channel_error(self, c: int, rests=()) -> np.ndarray:
         """Value minus truth at the channel's own stamps [rad] (nominal budget + faults)."""
-        tv, _ = self.truth(self.t_rel[c], rests)
+        tv, _ = self.truth(self.t_rel[c], rests, rates=False)
+        if getattr(self, "_cache_rests", None) == list(rests):
+            return self._cache_v[c] - tv
         return self.channel_values(c, rests) - tv
 
     @property

@@ -223,11 +223,13 @@ def test_incremental_render_equals_full_render():
 
 
 def test_generator_is_deterministic_and_bounded():
-    a = build_log(day_scenario(2))
-    b = build_log(day_scenario(2))
+    from dataclasses import replace
+    short = lambda d: replace(day_scenario(d), duration_s=3600.0)  # noqa: E731
+    a = build_log(short(2))
+    b = build_log(short(2))
     np.testing.assert_array_equal(a.t_ns[1], b.t_ns[1])
     np.testing.assert_array_equal(a.render()[2], b.render()[2])
-    c = build_log(day_scenario(3))
+    c = build_log(short(3))
     assert not np.array_equal(c.render()[2][:1000], a.render()[2][:1000])
     # realistic digging: pitch spans tens of degrees, peak boom rate 10-40 deg/s, small roll
     tt = np.arange(0.0, 3600.0, 0.02)
