@@ -52,7 +52,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .common.params import ParamError, ParamSpec, param
-from .common.quaternion import quat_conj, quat_normalize, quat_rotate, quat_slerp
+from .common.quaternion import quat_normalize, quat_slerp
 
 __all__ = ["ChipSpec", "LSM9DS1", "LIS2DW12", "CHIPS", "Lsm9ds1Params", "Lis2dw12Params", "ErrorParams",
            "ImuSimulator", "ImuSample", "MagSample", "SimResult", "simulate", "GRAVITY", "EARTH_FIELD_BERLIN_UT",
@@ -230,6 +230,23 @@ def _matvec(m: np.ndarray, v: np.ndarray) -> np.ndarray:
     return np.stack([m[i, 0] * v[:, 0] + m[i, 1] * v[:, 1] + m[i, 2] * v[:, 2] for i in range(3)], axis=-1)
 
 
+def _rotate_to_sensor(q: np.ndarray, v) -> np.ndarray:
+    """``R(q)^T v`` for (N,4) wxyz quaternions and a fixed world vector, elementwise (batch == per sample)."""
+    w, x, y, z = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+    vx, vy, vz = float(v[0]), float(v[1]), float(v[2])
+    r00 = 1 - 2 * (y * y + z * z)
+    r01 = 2 * (x * y - w * z)
+    r02 = 2 * (x * z + w * y)
+    r10 = 2 * (x * y + w * z)
+    r11 = 1 - 2 * (x * x + z * z)
+    r12 = 2 * (y * z - w * x)
+    r20 = 2 * (x * z - w * y)
+    r21 = 2 * (y * z + w * x)
+    r22 = 1 - 2 * (x * x + y * y)
+    return np.stack([r00 * vx + r10 * vy + r20 * vz, r01 * vx + r11 * vy + r21 * vz,
+                     r02 * vx + r12 * vy + r22 * vz], axis=-1)
+
+
 def _quant(x: np.ndarray, sens: float, limit: int) -> np.ndarray:
     c = np.clip(np.round(x / sens), -limit, limit).astype(np.int64)
     return c
@@ -310,6 +327,15 @@ class ImuSimulator:
         self.hard = np.asarray(e.mag_hard_iron, dtype=float) * 1e-6
         self.b_enu = np.asarray(e.earth_field, dtype=float) * 1e-6
         self._rw = np.zeros(3)
+        self._k2 = np.asarray(e.acc_nonlin_quadratic, dtype=float)
+        self._k3 = np.asarray(e.acc_nonlin_cubic, dtype=float)
+        self._acc_off = np.asarray(e.acc_offset, dtype=float)
+        self._acc_tc = np.asarray(e.acc_offset_tc, dtype=float)
+        self._gyr_tc = np.asarray(e.gyro_bias_tc, dtype=float)
+        self._nonlin = bool(np.any(self._k2) or np.any(self._k3))
+        self._sines = [(i, a[i], f[i]) for a, f in ((e.vib_sine_amplitude, e.vib_sine_frequency),
+                                                    (e.vib_sine2_amplitude, e.vib_sine2_frequency))
+                       for i in range(3) if a[i] > 0.0]
         self._vib_random = any(s > 0 for s in e.vib_random_std)
         self._bq = _Biquad(self.odr, *e.vib_random_band) if self._vib_random else None
         self.start_ns = int(start_ns)
@@ -353,19 +379,21 @@ class ImuSimulator:
         t = t_ns * 1e-9
         dT = (temp + e.temp_offset - 25.0)[:, None]
         # accelerometer
-        f = quat_rotate(quat_conj(q), np.array([0.0, 0.0, GRAVITY]))
+        f = _rotate_to_sensor(q, (0.0, 0.0, GRAVITY))
         if lin_acc is not None:
             f = f + lin_acc
         acc = _matvec(self.m_acc, f)
-        acc = acc + np.asarray(e.acc_nonlin_quadratic) * f * f + np.asarray(e.acc_nonlin_cubic) * f * f * f
-        acc = acc + np.asarray(e.acc_offset) + np.asarray(e.acc_offset_tc) * dT
-        acc = acc + self._vibration(t)
+        if self._nonlin:
+            acc = acc + self._k2 * f * f + self._k3 * f * f * f
+        acc = acc + self._acc_off + self._acc_tc * dT
+        if self._sines or self._vib_random:
+            acc = acc + self._vibration(t)
         acc = acc + self._rng_acc.standard_normal((n, 3)) * e.acc_noise_std
         raw_acc = _quant(acc, self.acc_sens, self.acc_limit)
         gyr = raw_gyr = None
         if self.has_gyro:
             rw = self._random_walk(n)
-            g = _matvec(self.m_gyr, omega) + self.gyro_bias0 + np.asarray(e.gyro_bias_tc) * dT + rw
+            g = _matvec(self.m_gyr, omega) + self.gyro_bias0 + self._gyr_tc * dT + rw
             g = g + self._rng_gyr.standard_normal((n, 3)) * e.gyro_noise_std
             raw_gyr = _quant(g, self.gyr_sens, self.gyr_limit)
             gyr = raw_gyr * self.gyr_sens
@@ -387,10 +415,8 @@ class ImuSimulator:
     def _vibration(self, t: np.ndarray) -> np.ndarray:
         e = self.errors
         v = np.zeros((len(t), 3))
-        for amp, freq in ((e.vib_sine_amplitude, e.vib_sine_frequency), (e.vib_sine2_amplitude, e.vib_sine2_frequency)):
-            for i in range(3):
-                if amp[i] > 0.0:
-                    v[:, i] += amp[i] * np.sin(2.0 * math.pi * freq[i] * t)
+        for i, amp, freq in self._sines:
+            v[:, i] += amp * np.sin(2.0 * math.pi * freq * t)
         if self._vib_random:
             w = self._rng_vib.standard_normal((len(t), 3))
             std = np.asarray(e.vib_random_std)
@@ -401,7 +427,7 @@ class ImuSimulator:
     def _mag_core(self, q: np.ndarray):
         e = self.errors
         n = len(q)
-        m = quat_rotate(quat_conj(q), self.b_enu)
+        m = _rotate_to_sensor(q, self.b_enu)
         m = _matvec(self.soft, m) + self.hard
         m = m + self._rng_mag.standard_normal((n, 3)) * (e.mag_noise_std * 1e-6)
         raw = _quant(m, self.mag_sens, self.mag_limit)
