@@ -175,3 +175,30 @@ def test_node_hold_output_bad_input_and_parameter_validation():
             rig.close()
         with pytest.raises(ValueError, match="safe_output"):
             MonitorNode(context=ctx, parameter_overrides=[Parameter("safe_output", value="zero")])
+
+
+def test_node_stale_follows_sim_time():
+    from rosgraph_msgs.msg import Clock
+    with ros_context() as ctx:
+        rig = Rig(ctx, FAST + [Parameter("use_sim_time", value=True)])
+        clock_pub = rig.peer.create_publisher(Clock, "/clock", 10)
+        try:
+            def set_clock(t_ns):
+                clock_pub.publish(Clock(clock=ns_to_stamp(t_ns)))
+                assert spin_until(rig.ex, lambda: rig.node.get_clock().now().nanoseconds == t_ns, 2.0)
+            assert spin_until(rig.ex, lambda: clock_pub.get_subscription_count() > 0, 2.0)
+            set_clock(T0)
+            for i in range(20):
+                rig.send((0.0, 0.0), (0.0, 0.0))
+            # wall time passes, sim time does not: no STALE
+            import time
+            end = time.monotonic() + 0.8
+            while time.monotonic() < end:
+                rig.ex.spin_once(timeout_sec=0.02)
+            assert rig.node.core.state_name == "OK"
+            # sim time advances 1 s past the last stamps: STALE through the node timer
+            set_clock(T0 + 20 * PER + 1_000_000_000)
+            assert spin_until(rig.ex, lambda: rig.node.core.state_name == "STALE", 3.0)
+            assert spin_until(rig.ex, lambda: rig.diag and rig.level() == LEVEL_STALE, 2.0)
+        finally:
+            rig.close()
