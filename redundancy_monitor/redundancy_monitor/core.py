@@ -68,7 +68,9 @@ S_HW, S_HF, S_HE, S_PHW, S_PHF, S_PHE = 29, 30, 31, 32, 33, 34
 S_T_LAST_A, S_T_LAST_B, S_T_NOW, S_T_SINCE, S_T_LASTWARN, S_T_REST_END = 35, 36, 37, 38, 39, 40
 S_T_START, S_STARTED, S_T_PREV_PAIR, S_HAVE_PAIR, S_T_VOTE, S_HAVE_VOTE = 41, 42, 43, 44, 45, 46
 S_DQ_H0, S_DQ_N0, S_DQ_H1, S_DQ_N1, S_NRESET, S_GAPS_A, S_GAPS_B, S_OUTDROP = 47, 48, 49, 50, 51, 52, 53, 54
-S_LEN = 55
+S_STOP = 55         # why _k_process returned: 0 end of input, 1 escalation, 2 stop time, 3 event buffer full
+S_LEN = 56
+EV_HEADROOM = 16    # events one sample can emit at most (stale x2, state, fresh, recovered, warn, fault...)
 # float64 state
 F_DX, F_DY, F_VX, F_VY, F_PER_A, F_PER_B, F_OFF, F_NUM, F_DEN = 0, 1, 2, 3, 4, 5, 6, 7, 8
 F_LPX, F_LPY, F_LPDX, F_LPDY, F_RE_MAX = 9, 10, 11, 12, 13
@@ -390,8 +392,13 @@ def _ingest(c, t, x, y, cfg_i, cfg_f, ist, fst, q_t, q_v, ring, dq_t, dq_v, ev_t
 def _k_process(ch, t, x, y, i0, i1, stop_escalation, stop_t, cfg_i, cfg_f, ist, fst, q_t, q_v, ring,
                dq_t, dq_v, ev_t, ev_i, out_t, out_f):
     i = i0
+    ist[S_STOP] = 0
     while i < i1:
         if t[i] >= stop_t:
+            ist[S_STOP] = 2
+            return i
+        if ist[S_NEV] > ev_t.shape[0] - EV_HEADROOM:
+            ist[S_STOP] = 3
             return i
         nf = ist[S_NFAULT]
         ne = ist[S_NERROR]
@@ -399,6 +406,7 @@ def _k_process(ch, t, x, y, i0, i1, stop_escalation, stop_t, cfg_i, cfg_f, ist, 
                 out_t, out_f)
         i += 1
         if stop_escalation and (ist[S_NFAULT] != nf or ist[S_NERROR] != ne):
+            ist[S_STOP] = 1
             return i
     return i
 
@@ -559,7 +567,9 @@ class Monitor:
         x = np.ascontiguousarray(x, dtype=np.float64)
         y = np.ascontiguousarray(y, dtype=np.float64)
         n = len(t_ns)
-        cap = (n - start) // 2 + 1024
+        if not (len(ch) == len(x) == len(y) == n):
+            raise ValueError("ch, t_ns, x and y must have the same length")
+        cap = min(n - start, 1 << 20) // 4 + 1024
         ev_t = np.empty(cap, np.int64)
         ev_i = np.empty((cap, 4), np.int64)
         if record_pairs:
@@ -567,13 +577,19 @@ class Monitor:
             out_f = np.empty((n - start + 8, 6), np.float64)
         else:
             out_t, out_f = self._e_t0, self._e_f0
-        self._ist[S_NEV] = 0
         self._ist[S_NOUT] = 0
-        stop = _k_process(ch, t_ns, x, y, int(start), n, bool(stop_on_escalation),
-                          NO_STOP if stop_t_ns is None else int(stop_t_ns), *self._args(ev_t, ev_i, out_t, out_f))
-        if self._ist[S_EVDROP]:
-            raise RuntimeError("event buffer overflow")  # cannot happen with cap >= samples/2
-        return self._events(ev_t, ev_i), (self._pairs(out_t, out_f) if record_pairs else None), int(stop)
+        stop_t = NO_STOP if stop_t_ns is None else int(stop_t_ns)
+        parts = []
+        i = int(start)
+        while True:
+            self._ist[S_NEV] = 0
+            i = _k_process(ch, t_ns, x, y, i, n, bool(stop_on_escalation), stop_t,
+                           *self._args(ev_t, ev_i, out_t, out_f))
+            parts.append(self._events(ev_t, ev_i))
+            if self._ist[S_STOP] != 3:     # not just a full event buffer: done
+                break
+        events = parts[0] if len(parts) == 1 else np.concatenate(parts)
+        return events, (self._pairs(out_t, out_f) if record_pairs else None), int(i)
 
     # ---- results ------------------------------------------------------------------------------------
     def _events(self, ev_t, ev_i) -> np.ndarray:

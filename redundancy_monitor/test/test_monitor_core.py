@@ -385,3 +385,21 @@ def test_params_validation_and_runtime_change():
     vb[:, 1] = WARN_RAD
     m.process(*merge_channels(k * PER, np.zeros((200, 2)), k * PER + OFF, vb))
     assert m.counters()["warnings_total"] == 1            # 1 deg < new Δth 2 deg
+
+
+def test_event_buffer_refills_on_pathological_input():
+    # one sample every 0.6 s, alternating channels: every sample times the other channel out and
+    # recovers its own -> several events per sample, far more than one event buffer holds
+    n = 12000
+    t = np.arange(n, dtype=np.int64) * 600_000_000
+    ch = (np.arange(n) % 2).astype(np.int64)
+    x = np.zeros(n)
+    y = np.where(np.arange(n) % 7 == 0, WARN_RAD, 0.0)
+    m1 = Monitor()
+    ev1, _, stop = m1.process(ch, t, x, y)
+    assert stop == n and len(ev1) > n // 4 + 1024
+    m2 = Monitor()
+    ev2 = np.concatenate([m2.push(int(c), int(tt), float(a), float(b))[1] for c, tt, a, b in zip(ch, t, x, y)])
+    np.testing.assert_array_equal(ev1, ev2)
+    with pytest.raises(ValueError):
+        Monitor().process(ch, t, x[:-1], y)
