@@ -33,12 +33,18 @@
     nmni_window: 10
     # ARS: angular-rate sensitivity (1 LSB) bounding each threshold renovation [deg/s]; [0, 10]
     nmni_ars: 0.00875
-    # improved: time constant of the gyro-bias re-estimation while all three axes are stationary (0 = off) [s]; [0, 1e+06]
-    rest_bias_tau: 5.0
-    # improved: factor on the accelerometer gain while all axes are stationary [1]; [0, 100]
-    rest_acc_gain: 1.0
-    # improved: factor on the accelerometer gain while moving [1]; [0, 100]
-    motion_acc_gain: 1.0
+    # improved (Madgwick/Mahony): time constant of the low-pass of the raw specific force in the gyro-strapdown frame before the tilt correction (0 = off) [s]; [0, 1000]
+    acc_lowpass_tau: 3.0
+    # improved (Madgwick/Mahony) 9D: time constant of the heading-only magnetometer correction (0 = no magnetometer correction) [s]; [0, 10000]
+    mag_tau: 20.0
+    # improved: start-up rest samples for the bias (replaces nmni_bias_samples; 0 = use nmni_bias_samples) [samples]; [0, 1e+06]
+    improved_bias_samples: 1000
+    # improved: first-threshold window (replaces nmni_window; 0 = use nmni_window) [samples]; [0, 1e+06]
+    improved_window: 500
+    # improved: gate the three axes jointly (if any axis moves, all pass bias-removed) instead of per axis; any
+    joint_gating: true
+    # improved: time constant of a gyro-bias re-estimation while all three axes are stationary (0 = off; off by default: slightly worse on BROAD) [s]; [0, 1e+06]
+    rest_bias_tau: 0.0
     # Madgwick gradient-descent gain β [rad/s]; [0, 10]
     beta: 0.4
     # Mahony proportional gain Kp on e = a × d (+ m × b) [rad/s]; [0, 100]

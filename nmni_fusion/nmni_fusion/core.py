@@ -44,18 +44,24 @@ class FilterConfig:
             fp[K.P_GAIN2] = alg.Q_bias
             fp[K.P_GAIN3] = alg.R
         fp[K.P_NMNI] = 1.0 if nmni else 0.0
-        fp[K.P_N] = nm.nmni_bias_samples
-        fp[K.P_W] = nm.nmni_window
+        improved = common.variant == "improved"
+        n_bias = imp.improved_bias_samples if improved and imp.improved_bias_samples > 0 else nm.nmni_bias_samples
+        n_win = imp.improved_window if improved and imp.improved_window > 0 else nm.nmni_window
+        fp[K.P_N] = n_bias
+        fp[K.P_W] = n_win
         fp[K.P_ARS] = math.radians(nm.nmni_ars)
-        fp[K.P_IMPROVED] = 1.0 if common.variant == "improved" else 0.0
+        fp[K.P_IMPROVED] = 1.0 if improved else 0.0
         fp[K.P_REST_TAU] = imp.rest_bias_tau
-        fp[K.P_REST_GAIN] = imp.rest_acc_gain
-        fp[K.P_MOTION_GAIN] = imp.motion_acc_gain
+        fp[K.P_JOINT] = 1.0 if imp.joint_gating else 0.0
+        fp[K.P_ACC_TAU] = imp.acc_lowpass_tau
+        fp[K.P_MAG_K] = 1.0 / imp.mag_tau if imp.mag_tau > 0 else 0.0
         self.fp = fp
         self.code = K.ALGO_CODES[algorithm]
         self.world_frame = common.world_frame
         self.frame_q = world_frame_quat(common.world_frame)
-        self.buf_len = nm.nmni_bias_samples + nm.nmni_window
+        self.n_bias = n_bias
+        self.n_window = n_win
+        self.buf_len = n_bias + n_win
 
     def values(self) -> dict:
         out = {}

@@ -31,9 +31,10 @@ P_W = 5           # threshold window n (= W)
 P_ARS = 6         # ARS in rad/s
 P_IMPROVED = 7    # 1 = improved variant
 P_REST_TAU = 8    # improved: rest bias re-estimation time constant (s), 0 = off
-P_REST_GAIN = 9   # improved: accel-gain factor while all axes stationary
-P_MOTION_GAIN = 10  # improved: accel-gain factor while moving
-FP_SIZE = 12
+P_JOINT = 11      # improved: 1 = gate the three axes jointly (any axis moving -> all pass)
+P_ACC_TAU = 12    # improved: time constant of the world-frame accelerometer low-pass (s), 0 = off
+P_MAG_K = 13      # improved: heading-only magnetometer correction rate (1/s)
+FP_SIZE = 16
 
 # ---- filter state --------------------------------------------------------------------------------------
 S_Q = 0           # 0..3 quaternion
@@ -45,7 +46,10 @@ S_ROLL = 25       # complementary roll, pitch, yaw
 S_PITCH = 26
 S_YAW = 27
 S_INIT = 28       # 1 once initialised
-STATE_SIZE = 32
+S_ALP = 29        # 29..31 improved: low-passed accelerometer direction in the gyro-strapdown frame I
+S_QG = 32         # 32..35 improved: gyro-only strapdown orientation q_g (sensor -> I)
+S_D = 36          # 36..39 improved: correction δ (I -> ENU); q = δ ⊗ q_g
+STATE_SIZE = 40
 
 # ---- NMNI state ----------------------------------------------------------------------------------------
 NM_COUNT = 0      # samples seen since (re)calibration start
@@ -161,6 +165,11 @@ def nmni_step(nm, buf, fp, gx, gy, gz, dt):
             nm[NM_G + j] = w
             nm[NM_STAT + j] = 0.0
             still = False
+    if not still and fp[P_IMPROVED] > 0.5 and fp[P_JOINT] > 0.5:
+        # improved: one axis moving -> the others pass too (small real rates are not cut off)
+        nm[NM_G] = gx - nm[NM_BIAS]
+        nm[NM_G + 1] = gy - nm[NM_BIAS + 1]
+        nm[NM_G + 2] = gz - nm[NM_BIAS + 2]
     if still and fp[P_IMPROVED] > 0.5 and fp[P_REST_TAU] > 0.0:
         # improved: re-estimate the bias while all three axes are at rest (first-order low-pass)
         k = dt / (fp[P_REST_TAU] + dt)
@@ -203,7 +212,7 @@ def _heading(roll, pitch, mx, my, mz):
 
 
 @njit(cache=True, inline="always")
-def _init(st, ax, ay, az, mx, my, mz, use_mag):
+def _init(st, ax, ay, az, mx, my, mz, use_mag, acc_norm):
     roll = math.atan2(ay, az)
     pitch = math.atan2(-ax, math.sqrt(ay * ay + az * az))
     yaw = 0.0
@@ -222,16 +231,23 @@ def _init(st, ax, ay, az, mx, my, mz, use_mag):
     st[S_EI] = 0.0
     st[S_EI + 1] = 0.0
     st[S_EI + 2] = 0.0
+    st[S_ALP] = 0.0
+    st[S_ALP + 1] = 0.0
+    st[S_ALP + 2] = acc_norm
+    for k in range(4):
+        st[S_QG + k] = st[k]
+        st[S_D + k] = 0.0
+    st[S_D] = 1.0
     st[S_INIT] = 1.0
 
 
 @njit(cache=True, inline="always")
-def _integrate(st, gx, gy, gz, cx, cy, cz, gain, dt):
-    """q += (½ q ⊗ ω − gain·c) Δt, normalised; c is the (normalised) correction quaternion."""
-    w = st[0]
-    x = st[1]
-    y = st[2]
-    z = st[3]
+def _integrate(st, o, gx, gy, gz, dt):
+    """q += ½ q ⊗ ω Δt, normalised (q = st[o:o+4])."""
+    w = st[o]
+    x = st[o + 1]
+    y = st[o + 2]
+    z = st[o + 3]
     dw = 0.5 * (-x * gx - y * gy - z * gz)
     dx = 0.5 * (w * gx + y * gz - z * gy)
     dy = 0.5 * (w * gy - x * gz + z * gx)
@@ -241,18 +257,18 @@ def _integrate(st, gx, gy, gz, cx, cy, cz, gain, dt):
     y += dt * dy
     z += dt * dz
     n = 1.0 / math.sqrt(w * w + x * x + y * y + z * z)
-    st[0] = w * n
-    st[1] = x * n
-    st[2] = y * n
-    st[3] = z * n
+    st[o] = w * n
+    st[o + 1] = x * n
+    st[o + 2] = y * n
+    st[o + 3] = z * n
 
 
 @njit(cache=True, inline="always")
-def _madgwick(st, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc, use_mag, beta, dt):
-    w = st[0]
-    x = st[1]
-    y = st[2]
-    z = st[3]
+def _madgwick(st, o, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc, use_mag, beta, dt):
+    w = st[o]
+    x = st[o + 1]
+    y = st[o + 2]
+    z = st[o + 3]
     dw = 0.5 * (-x * gx - y * gy - z * gz)
     dx = 0.5 * (w * gx + y * gz - z * gy)
     dy = 0.5 * (w * gy - x * gz + z * gx)
@@ -304,18 +320,18 @@ def _madgwick(st, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc, use_mag, beta, dt
     y += dt * dy
     z += dt * dz
     n = 1.0 / math.sqrt(w * w + x * x + y * y + z * z)
-    st[0] = w * n
-    st[1] = x * n
-    st[2] = y * n
-    st[3] = z * n
+    st[o] = w * n
+    st[o + 1] = x * n
+    st[o + 2] = y * n
+    st[o + 3] = z * n
 
 
 @njit(cache=True, inline="always")
-def _mahony(st, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc, use_mag, kp, ki, dt):
-    w = st[0]
-    x = st[1]
-    y = st[2]
-    z = st[3]
+def _mahony(st, o, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc, use_mag, kp, ki, dt):
+    w = st[o]
+    x = st[o + 1]
+    y = st[o + 2]
+    z = st[o + 3]
     if use_acc:
         # estimated gravity direction in the sensor frame v = Rᵀ e_z; e = â × v
         vx = 2.0 * (x * z - w * y)
@@ -351,7 +367,7 @@ def _mahony(st, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc, use_mag, kp, ki, dt
         gx += st[S_EI]
         gy += st[S_EI + 1]
         gz += st[S_EI + 2]
-    _integrate(st, gx, gy, gz, 0.0, 0.0, 0.0, 0.0, dt)
+    _integrate(st, o, gx, gy, gz, dt)
 
 
 @njit(cache=True, inline="always")
@@ -414,6 +430,69 @@ def _kalman(st, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc, use_mag, q_acc, q_b
 
 
 @njit(cache=True, inline="always")
+def _rotate(st, o, vx, vy, vz):
+    """R(q) v for q = st[o:o+4]."""
+    w = st[o]
+    x = st[o + 1]
+    y = st[o + 2]
+    z = st[o + 3]
+    ww = w * w
+    xx = x * x
+    yy = y * y
+    zz = z * z
+    return ((ww + xx - yy - zz) * vx + 2.0 * (x * y - w * z) * vy + 2.0 * (x * z + w * y) * vz,
+            2.0 * (x * y + w * z) * vx + (ww - xx + yy - zz) * vy + 2.0 * (y * z - w * x) * vz,
+            2.0 * (x * z - w * y) * vx + 2.0 * (y * z + w * x) * vy + (ww - xx - yy + zz) * vz)
+
+
+@njit(cache=True, inline="always")
+def _improved(st, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc, use_mag, g1, g2, k, kmag, dt):
+    """Improved structure: q = δ ⊗ q_g.  q_g integrates the (NMNI-gated) gyro only; the raw specific force
+    is rotated into the strapdown frame I by q_g and low-passed there (coefficient k; linear accelerations
+    average out, no lag under rotation); δ is corrected by the same Madgwick / Mahony step (zero rate)
+    towards the low-passed direction.  9D: the magnetometer corrects heading only (rotation of δ about the
+    world vertical at rate kmag·ψ, ψ = heading error of the horizontal field), so magnetic disturbances
+    never tilt the estimate."""
+    _integrate(st, S_QG, gx, gy, gz, dt)
+    if use_acc:
+        ex, ey, ez = _rotate(st, S_QG, ax, ay, az)
+        lx = st[S_ALP] + k * (ex - st[S_ALP])
+        ly = st[S_ALP + 1] + k * (ey - st[S_ALP + 1])
+        lz = st[S_ALP + 2] + k * (ez - st[S_ALP + 2])
+        st[S_ALP] = lx
+        st[S_ALP + 1] = ly
+        st[S_ALP + 2] = lz
+        n = lx * lx + ly * ly + lz * lz
+        if n > 0.0:
+            n = 1.0 / math.sqrt(n)
+            if algo == A_MADGWICK:
+                _madgwick(st, S_D, 0.0, 0.0, 0.0, lx * n, ly * n, lz * n, 0.0, 0.0, 0.0, True, False, g1, dt)
+            else:
+                _mahony(st, S_D, 0.0, 0.0, 0.0, lx * n, ly * n, lz * n, 0.0, 0.0, 0.0, True, False, g1, g2, dt)
+        if use_mag and kmag > 0.0:
+            # field in the world frame through the full estimate: m_E = R(δ) R(q_g) m
+            ix, iy, iz = _rotate(st, S_QG, mx, my, mz)
+            wx, wy, wz = _rotate(st, S_D, ix, iy, iz)
+            if wx * wx + wy * wy > 0.0:
+                psi = math.atan2(wx, wy)          # angle of the horizontal field east of north
+                a = 0.5 * min(kmag * dt, 1.0) * psi
+                c = math.cos(a)
+                sz = math.sin(a)
+                d0, d1, d2, d3 = st[S_D], st[S_D + 1], st[S_D + 2], st[S_D + 3]
+                st[S_D] = c * d0 - sz * d3
+                st[S_D + 1] = c * d1 - sz * d2
+                st[S_D + 2] = c * d2 + sz * d1
+                st[S_D + 3] = c * d3 + sz * d0
+    # q = δ ⊗ q_g
+    a0, a1, a2, a3 = st[S_D], st[S_D + 1], st[S_D + 2], st[S_D + 3]
+    b0, b1, b2, b3 = st[S_QG], st[S_QG + 1], st[S_QG + 2], st[S_QG + 3]
+    st[0] = a0 * b0 - a1 * b1 - a2 * b2 - a3 * b3
+    st[1] = a0 * b1 + a1 * b0 + a2 * b3 - a3 * b2
+    st[2] = a0 * b2 - a1 * b3 + a2 * b0 + a3 * b1
+    st[3] = a0 * b3 + a1 * b2 - a2 * b1 + a3 * b0
+
+
+@njit(cache=True, inline="always")
 def step(st, nm, buf, fp, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_mag, dt):
     """Process one sample (raw gyro rad/s, acc any unit, mag any unit) in place; returns a status code.
 
@@ -443,7 +522,7 @@ def step(st, nm, buf, fp, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_mag, dt)
         ax *= na
         ay *= na
         az *= na
-        _init(st, ax, ay, az, mx, my, mz, use_mag)
+        _init(st, ax, ay, az, mx, my, mz, use_mag, math.sqrt(na2))
         if fp[P_NMNI] > 0.5:
             nmni_step(nm, buf, fp, gx, gy, gz, dt)
         return OK
@@ -458,22 +537,23 @@ def step(st, nm, buf, fp, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_mag, dt)
         ay *= na
         az *= na
     use_mag = use_mag and use_acc
-    gain_f = 1.0
     if fp[P_IMPROVED] > 0.5:
-        gain_f = fp[P_REST_GAIN] if still else fp[P_MOTION_GAIN]
+        if fp[P_ACC_TAU] > 0.0 and algo <= A_MAHONY:
+            # the low-pass averages the raw specific force (linear accelerations average out), not directions
+            _improved(st, algo, gx, gy, gz, ax * na2 * na, ay * na2 * na, az * na2 * na, mx, my, mz, use_acc,
+                      use_mag, fp[P_GAIN], fp[P_GAIN2], dt / (fp[P_ACC_TAU] + dt),
+                      fp[P_MAG_K], dt)
+            return OK if use_acc else GYRO_ONLY
     if algo == A_MADGWICK:
-        _madgwick(st, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc, use_mag, fp[P_GAIN] * gain_f, dt)
+        _madgwick(st, 0, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc, use_mag, fp[P_GAIN], dt)
     elif algo == A_MAHONY:
-        _mahony(st, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc, use_mag, fp[P_GAIN] * gain_f,
-                fp[P_GAIN2] * gain_f, dt)
+        _mahony(st, 0, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc, use_mag, fp[P_GAIN],
+                fp[P_GAIN2], dt)
     elif algo == A_COMPLEMENTARY:
-        alpha = 1.0 - (1.0 - fp[P_GAIN]) * gain_f
-        if alpha < 0.0:
-            alpha = 0.0
-        _complementary(st, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc, use_mag, alpha, dt)
+        _complementary(st, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc, use_mag, fp[P_GAIN], dt)
     else:
         _kalman(st, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc, use_mag, fp[P_GAIN],
-                fp[P_GAIN2], fp[P_GAIN3] / (gain_f if gain_f > 0.0 else 1e-12), dt)
+                fp[P_GAIN2], fp[P_GAIN3], dt)
     if use_acc:
         return OK
     return GYRO_ONLY

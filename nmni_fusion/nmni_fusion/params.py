@@ -62,13 +62,24 @@ class KalmanParams(ParamSpec):
 
 @dataclass(frozen=True)
 class ImprovedParams(ParamSpec):
-    """Extensions of the improved variant (only active with ``variant='improved'``)."""
-    rest_bias_tau: float = param(5.0, "improved: time constant of the gyro-bias re-estimation while all three "
-                                      "axes are stationary (0 = off)", unit="s", min=0.0, max=1e6)
-    rest_acc_gain: float = param(1.0, "improved: factor on the accelerometer gain while all axes are "
-                                      "stationary", unit="1", min=0.0, max=100.0)
-    motion_acc_gain: float = param(1.0, "improved: factor on the accelerometer gain while moving",
-                                   unit="1", min=0.0, max=100.0)
+    """Extensions of the improved variant (only active with ``variant='improved'``; defaults = the values
+    kept after the BROAD comparison, see README)."""
+    acc_lowpass_tau: float = param(3.0, "improved (Madgwick/Mahony): time constant of the low-pass of the raw "
+                                        "specific force in the gyro-strapdown frame before the tilt correction "
+                                        "(0 = off)", unit="s", min=0.0, max=1e3)
+    mag_tau: float = param(20.0, "improved (Madgwick/Mahony) 9D: time constant of the heading-only "
+                                 "magnetometer correction (0 = no magnetometer correction)", unit="s",
+                           min=0.0, max=1e4)
+    improved_bias_samples: int = param(1000, "improved: start-up rest samples for the bias (replaces "
+                                             "nmni_bias_samples; 0 = use nmni_bias_samples)", unit="samples",
+                                       min=0, max=1000000)
+    improved_window: int = param(500, "improved: first-threshold window (replaces nmni_window; 0 = use "
+                                      "nmni_window)", unit="samples", min=0, max=1000000)
+    joint_gating: bool = param(True, "improved: gate the three axes jointly (if any axis moves, all pass "
+                                     "bias-removed) instead of per axis")
+    rest_bias_tau: float = param(0.0, "improved: time constant of a gyro-bias re-estimation while all three "
+                                      "axes are stationary (0 = off; off by default: slightly worse on BROAD)",
+                                 unit="s", min=0.0, max=1e6)
 
 
 @dataclass(frozen=True)

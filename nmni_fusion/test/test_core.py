@@ -190,7 +190,8 @@ def test_improved_rest_bias_reestimation_follows_bias_change():
     gyr[1000:] += 0.0004           # slow bias change after calibration, hidden in the noise
     acc = np.tile([0.0, 0.0, G], (n, 1))
     thesis = estimate_full(gyr, acc, rate=RATE, nmni=True)
-    improved = estimate_full(gyr, acc, rate=RATE, nmni=True, variant="improved", rest_bias_tau=2.0)
+    improved = estimate_full(gyr, acc, rate=RATE, nmni=True, variant="improved", rest_bias_tau=2.0,
+                             improved_bias_samples=0, improved_window=0)
     assert abs(improved["bias"][2] - 0.0104) < 3e-4
     assert abs(thesis["bias"][2] - 0.01) < 3e-4     # the thesis learns the bias only at start-up
 
