@@ -50,6 +50,9 @@ SUITE_TYPES = {
     "ptu/truth": "sensor_msgs/msg/Imu",
     "bench/temperature": "sensor_msgs/msg/Temperature",
     "/clock": "rosgraph_msgs/msg/Clock",
+    "imu/rpy": "geometry_msgs/msg/Vector3Stamped",
+    "inclination": "geometry_msgs/msg/Vector3Stamped",
+    "inclination/voted": "geometry_msgs/msg/Vector3Stamped",
 }
 
 
