@@ -69,7 +69,8 @@ S_T_LAST_A, S_T_LAST_B, S_T_NOW, S_T_SINCE, S_T_LASTWARN, S_T_REST_END = 35, 36,
 S_T_START, S_STARTED, S_T_PREV_PAIR, S_HAVE_PAIR, S_T_VOTE, S_HAVE_VOTE = 41, 42, 43, 44, 45, 46
 S_DQ_H0, S_DQ_N0, S_DQ_H1, S_DQ_N1, S_NRESET, S_GAPS_A, S_GAPS_B, S_OUTDROP = 47, 48, 49, 50, 51, 52, 53, 54
 S_STOP = 55         # why _k_process returned: 0 end of input, 1 escalation, 2 stop time, 3 event buffer full
-S_LEN = 56
+S_LAST_REASON = 56  # reason of the latest state transition
+S_LEN = 57
 EV_HEADROOM = 16    # events one sample can emit at most (stale x2, state, fresh, recovered, warn, fault...)
 # float64 state
 F_DX, F_DY, F_VX, F_VY, F_PER_A, F_PER_B, F_OFF, F_NUM, F_DEN = 0, 1, 2, 3, 4, 5, 6, 7, 8
@@ -105,6 +106,7 @@ def _set_state(ist, ev_t, ev_i, t, new, reason, ch):
     old = ist[S_STATE]
     ist[S_STATE] = new
     ist[S_T_SINCE] = t
+    ist[S_LAST_REASON] = reason
     _emit(ist, ev_t, ev_i, t, reason, old, new, ch)
 
 
@@ -705,7 +707,9 @@ class Monitor:
         stale = [n for c, n in enumerate(CH_NAMES) if self.channel_stale(c)]
         stale_txt = f"; channel {'+'.join(stale)} stale (no data > {p.stale_timeout_s:g} s)" if stale else ""
         if s == OK:
-            return f"channels agree (|a-b| <= {p.delta_threshold_deg:g} deg)"
+            last = int(self._ist[S_LAST_REASON])
+            tail = f"; {MSG_RESOLVED}" if last == EV_RESOLVED else ("; ERROR latch reset" if last == EV_RESET else "")
+            return f"channels agree (|a-b| <= {p.delta_threshold_deg:g} deg){tail}"
         if s == WARN:
             return (f"channels disagree: |a-b| > {p.delta_threshold_deg:g} deg "
                     f"({self.warnings_in_window}/{p.max_warnings} warnings in {p.warning_window_s:g} s)")
@@ -725,6 +729,7 @@ class Monitor:
         return {
             "state": self.state_name,
             "time_in_state_s": self.time_in_state_s(now_ns),
+            "last_transition": REASON_NAMES.get(int(self._ist[S_LAST_REASON]), "none"),
             "delta_roll_deg": math.degrees(dn[0]), "delta_pitch_deg": math.degrees(dn[1]),
             "delta_roll_max_window_deg": math.degrees(dm[0]), "delta_pitch_max_window_deg": math.degrees(dm[1]),
             "delta_threshold_deg": self.params.delta_threshold_deg,

@@ -8,8 +8,8 @@ import pytest
 from imu_driver.common.params import ParamError
 from redundancy_monitor.core import (CH_A, CH_B, ERROR, EV_CH_FRESH, EV_CH_STALE, EV_CLEAR, EV_ERROR, EV_FAULT,
                                      EV_RECOVERED, EV_RESET, EV_RESOLVED, EV_STALE, EV_WARN, FAULT, LEVEL_ERROR,
-                                     LEVEL_OK, LEVEL_STALE, LEVEL_WARN, MSG_ERROR, MSG_FAULT, OK, STALE, WARN,
-                                     Monitor, MonitorParams, merge_channels)
+                                     LEVEL_OK, LEVEL_STALE, LEVEL_WARN, MSG_ERROR, MSG_FAULT, MSG_RESOLVED, OK,
+                                     STALE, WARN, Monitor, MonitorParams, merge_channels)
 
 PER = 20_000_000          # 50 Hz
 OFF = 5_000_000           # channel B stamped 5 ms after A
@@ -124,6 +124,7 @@ def test_rest_resolved_returns_to_ok_and_clears_window():
     e = ev[ev["reason"] == EV_RESOLVED][0]
     assert e["t_ns"] >= t_fault + 45 * S and e["t_ns"] - (t_fault + 45 * S) <= PER   # at the end of the rest
     assert m.state == OK and m.warnings_in_window == 0
+    assert m.message().endswith(MSG_RESOLVED) and m.status_values()["last_transition"] == MSG_RESOLVED
     assert m.counters()["resolved_total"] == 1 and m.counters()["errors_total"] == 0
     # voted output: produced while OK/WARN, withheld under FAULT
     in_fault = (pairs.t_ns >= t_fault) & (pairs.t_ns < t_fault + 45 * S)
