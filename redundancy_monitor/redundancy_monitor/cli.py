@@ -12,7 +12,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import sys
 import time
 from pathlib import Path
@@ -166,7 +165,7 @@ def cmd_analyze(args) -> int:
     from tqdm import tqdm
 
     from .bags import read_channels
-    from .core import EV_ERROR, EV_FAULT, EV_RESOLVED, Monitor, merge_channels
+    from .core import merge_channels
     from .fieldlog import (DEFAULT_OPERATOR_RESET_S, DEFAULT_SEED, N_DAYS, build_log, day_counts, day_scenario,
                            run_closed_loop, run_stream)
     from dataclasses import replace

@@ -20,12 +20,12 @@ it through the core from scratch reproduces the same events.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from typing import Callable, Sequence
 
 import numpy as np
 
-from .core import EV_ERROR, EV_FAULT, EVENT_DTYPE, Monitor, MonitorParams, Pairs, merge_channels
+from .core import EV_ERROR, EV_FAULT, EVENT_DTYPE, Monitor, MonitorParams, Pairs
 
 __all__ = ["Fault", "Scenario", "ChannelLog", "RunResult", "build_log", "day_scenario", "run_closed_loop",
            "N_DAYS", "DAY_DURATION_S", "RATE_HZ", "POWER_FAULT_DAY", "CHANNEL_ERROR_BOUND_DEG", "day_start_ns",

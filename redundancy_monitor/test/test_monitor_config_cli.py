@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from redundancy_monitor.bags import (FRAME_A, TOPIC_A, TOPIC_B, decode_vector3_stamped, encode_vector3_stamped,
+from redundancy_monitor.bags import (FRAME_A, TOPIC_A, decode_vector3_stamped, encode_vector3_stamped,
                                      read_channels)
 from redundancy_monitor.cli import main
 from redundancy_monitor.params import NODE_NAME, MonitorParams

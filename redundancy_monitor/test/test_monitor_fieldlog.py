@@ -8,7 +8,7 @@ import pytest
 from redundancy_monitor.core import (CH_B, ERROR, EV_CH_FRESH, EV_CH_STALE, EV_CLEAR, EV_ERROR, EV_FAULT,
                                      EV_RECOVERED, EV_RESOLVED, EV_STALE, EV_WARN, FAULT, MSG_ERROR, MSG_FAULT,
                                      MSG_RESOLVED, OK, REASON_NAMES, STALE, STATE_LEVEL, LEVEL_ERROR, LEVEL_STALE,
-                                     WARN, Monitor, MonitorParams)
+                                     WARN)
 from redundancy_monitor.fieldlog import (CHANNEL_ERROR_BOUND_DEG, DAY_DURATION_S, N_DAYS, POWER_FAULT_DAY, RATE_HZ,
                                          Fault, Scenario, build_log, day_counts, day_scenario, run_closed_loop,
                                          run_stream)
