@@ -41,3 +41,15 @@ def test_nmni_mahony_beats_plain_mahony_6d(trials):
     plain = _mean(trials, algorithm="mahony", nmni=False)
     nmni = _mean(trials, algorithm="mahony", nmni=True)
     assert nmni["total_rmse_deg"] < plain["total_rmse_deg"], (nmni, plain)
+
+
+def test_improved_variant_beats_thesis_nmni_6d_and_9d(trials):
+    """The improved variant is kept because it helps on BROAD (full table in nmni_fusion/README.md)."""
+    thesis6 = _mean(trials, algorithm="mahony", nmni=True)
+    improved6 = _mean(trials, algorithm="mahony", nmni=True, variant="improved")
+    assert improved6["total_rmse_deg"] < 0.5 * thesis6["total_rmse_deg"]
+    assert improved6["inclination_rmse_deg"] < thesis6["inclination_rmse_deg"]
+    assert improved6["rest_drift_deg_per_min"] < thesis6["rest_drift_deg_per_min"]
+    thesis9 = _mean(trials, "9d", algorithm="mahony", nmni=True)
+    improved9 = _mean(trials, "9d", algorithm="mahony", nmni=True, variant="improved")
+    assert improved9["total_rmse_deg"] < thesis9["total_rmse_deg"]

@@ -48,7 +48,8 @@ def test_per_sample_equals_batch(algorithm, nmni, nine):
     gyr, acc, mag, _ = rotating(n=1200)
     gyr[500] = np.nan          # a skipped sample on both paths
     acc[600] = 0.0             # a gyro-only sample
-    params = {"variant": "improved", "rest_bias_tau": 2.0} if nmni else {}
+    params = {"variant": "improved", "rest_bias_tau": 2.0, "improved_bias_samples": 100,
+              "improved_window": 10} if nmni else {}
     qb = estimate(gyr, acc, mag if nine else None, rate=RATE, algorithm=algorithm, nmni=nmni, **params)
     f = OrientationFilter(algorithm, nmni, **params)
     qs = np.empty_like(qb)
