@@ -244,7 +244,8 @@ def cmd_analyze(args) -> int:
     print(f"{'all':>3} {tot['samples']:>9} {tot['warnings']:>9} {'':>9} {tot['faults']:>7} {tot['resolved']:>9} "
           f"{tot['errors']:>7} {tot['stale']:>6}")
     what = "generation" if args.on_the_fly else "bag reading + CDR decoding"
-    print(f"time: {t_core:.2f} s in the core state machine (closed loop incl. re-rendering after rests) "
+    how = "closed loop incl. re-rendering after rests" if args.on_the_fly else "replay with the operator model"
+    print(f"time: {t_core:.2f} s in the core state machine ({how}, per-pair records kept for the plot) "
           f"= {total / max(t_core, 1e-9) / 1e6:.2f} M samples/s; {t_io:.2f} s {what}")
     if args.json:
         Path(args.json).write_text(json.dumps({"source": src, "days": [
