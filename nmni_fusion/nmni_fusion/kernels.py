@@ -102,6 +102,27 @@ def kalman_batch_kernel(s, z, rate, dt, q_acc, q_bias, r, initialized, theta, bi
 
 # ---- NMNI ----------------------------------------------------------------------------------------------
 @njit(cache=True, inline="always")
+def _gate(nm, j, w, ars):
+    """Gate one bias-removed axis rate ``w``; returns True if the axis is moving."""
+    a = abs(w)
+    th = nm[NM_TH + j]
+    if a <= th:
+        nm[NM_G + j] = 0.0
+        nm[NM_STAT + j] = 1.0
+        return False
+    if a - th < ars:
+        # renovating model: the threshold grows by less than one ARS step
+        nm[NM_TH + j] = a
+        nm[NM_RENOV] += 1.0
+        nm[NM_G + j] = 0.0
+        nm[NM_STAT + j] = 1.0
+        return False
+    nm[NM_G + j] = w
+    nm[NM_STAT + j] = 0.0
+    return True
+
+
+@njit(cache=True, inline="always")
 def nmni_step(nm, buf, fp, gx, gy, gz, dt):
     """Gate one raw gyro sample; writes the gated rate to nm[NM_G:NM_G+3]; returns True if all axes
     are stationary."""
@@ -142,29 +163,10 @@ def nmni_step(nm, buf, fp, gx, gy, gz, dt):
             nm[NM_STAT + j] = 1.0
         return True
     ars = fp[P_ARS]
-    still = True
-    for j in range(3):
-        if j == 0:
-            w = gx - nm[NM_BIAS]
-        elif j == 1:
-            w = gy - nm[NM_BIAS + 1]
-        else:
-            w = gz - nm[NM_BIAS + 2]
-        a = abs(w)
-        th = nm[NM_TH + j]
-        if a <= th:
-            nm[NM_G + j] = 0.0
-            nm[NM_STAT + j] = 1.0
-        elif a - th < ars:
-            # renovating model: the threshold grows by at most one LSB
-            nm[NM_TH + j] = a
-            nm[NM_RENOV] += 1.0
-            nm[NM_G + j] = 0.0
-            nm[NM_STAT + j] = 1.0
-        else:
-            nm[NM_G + j] = w
-            nm[NM_STAT + j] = 0.0
-            still = False
+    m0 = _gate(nm, 0, gx - nm[NM_BIAS], ars)
+    m1 = _gate(nm, 1, gy - nm[NM_BIAS + 1], ars)
+    m2 = _gate(nm, 2, gz - nm[NM_BIAS + 2], ars)
+    still = not (m0 or m1 or m2)
     if not still and fp[P_IMPROVED] > 0.5 and fp[P_JOINT] > 0.5:
         # improved: one axis moving -> the others pass too (small real rates are not cut off)
         nm[NM_G] = gx - nm[NM_BIAS]
