@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import sys
 
-import rclpy
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Vector3Stamped
 from rclpy.node import Node
@@ -221,26 +220,9 @@ def _empty_pairs():
 
 
 def main(args=None) -> int:
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = MonitorNode()
-        rclpy.spin(node)
-    except ValueError as e:
-        print(f"redundancy-monitor: error: {e}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        pass
-    except Exception as e:  # ExternalShutdownException etc.
-        if type(e).__name__ != "ExternalShutdownException":
-            print(f"redundancy-monitor: error: {type(e).__name__}: {e}", file=sys.stderr)
-            return 1
-    finally:
-        if node is not None:
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
-    return 0
+    """Console script ``redundancy-monitor`` (shared runner: one-line parameter errors, clean Ctrl-C)."""
+    from imu_driver.node_main import run_node
+    return run_node(MonitorNode, args, prog="redundancy-monitor")
 
 
 if __name__ == "__main__":

@@ -86,7 +86,8 @@ def test_node_two_channels_voted_diagnostics_fault_error_reset_stale():
             # 1) nominal: voted = mean of both channels, diagnostics OK
             for i in range(40):
                 rig.send(va[i], vb[i])
-            assert spin_until(rig.ex, lambda: len(rig.voted) >= 39 and rig.diag, 2.0)
+            assert spin_until(rig.ex, lambda: len(rig.voted) >= 39 and rig.diag and
+                              int(rig.kv()["received_a"]) >= 40, 2.0)     # a status after the data
             got = np.array([[m.vector.x, m.vector.y] for m in rig.voted[:39]])
             np.testing.assert_allclose(got, 0.5 * (va[:39] + vb[:39]), atol=1e-12)
             assert [stamp_to_ns(m.header.stamp) for m in rig.voted[:3]] == [T0 + 5_000_000 + j * PER for j in range(3)]
@@ -202,3 +203,13 @@ def test_node_stale_follows_sim_time():
             assert spin_until(rig.ex, lambda: rig.diag and rig.level() == LEVEL_STALE, 2.0)
         finally:
             rig.close()
+
+
+def test_console_main_rejects_bad_parameters_in_one_line(capsys):
+    from redundancy_monitor.node import main
+    assert main(["redundancy-monitor", "--ros-args", "-p", "safe_output:=zero"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("redundancy-monitor: error: ") and "safe_output" in err[0]
+    assert main(["redundancy-monitor", "--ros-args", "-p", "max_warnings:=abc"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "max_warnings" in err[0]
