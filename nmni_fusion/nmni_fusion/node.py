@@ -14,6 +14,7 @@ import time
 import numpy as np
 import rclpy
 from geometry_msgs.msg import TransformStamped, Vector3Stamped
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, MagneticField
 from std_srvs.srv import Trigger
@@ -108,8 +109,10 @@ class FusionNode(Node):
         cfg = self._make_config(values)
         npar: NodeParams = values["NodeParams"]
         kw = {k: v for k, v in cfg.values().items()}
+        changed = kw != self.filter.config.values()
         self.filter.set_params(**kw)
-        self.get_logger().info(f"parameters applied ({npar.algorithm})")
+        if changed:
+            self.get_logger().info(f"parameters applied ({npar.algorithm})")
 
     # ---- callbacks -----------------------------------------------------------------------------------
     def _on_mag(self, msg: MagneticField) -> None:
@@ -242,7 +245,7 @@ def main(args=None) -> None:
     try:
         node = FusionNode()
         rclpy.spin(node)
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except ValueError as e:  # a rejected start-up parameter: one line, non-zero exit
         import sys

@@ -135,3 +135,55 @@ def test_bad_start_parameter_is_rejected_with_its_name():
     with ros_context() as ctx:
         with pytest.raises(ValueError, match="world_frame"):
             FusionNode("bad", context=ctx, parameter_overrides=[Parameter("world_frame", value="XYZ")])
+
+
+def test_fusion_node_9d_latest_mag_and_reverse_tf():
+    from sensor_msgs.msg import MagneticField
+    from imu_driver.common.msg_conv import make_mag
+    n = 150
+    t = np.arange(n) / RATE
+    q_true = quat_from_rpy(0.1, 0.15, 0.8)
+    traj = SimpleNamespace(t=t, q=np.tile(q_true, (n, 1)), omega=np.zeros((n, 3)), temperature=np.full(n, 25.0))
+    # zero declination so that magnetic north = ENU north (the filter aligns to magnetic north)
+    res = simulate(traj, "lsm9ds1", errors=ErrorParams(seed=5, earth_field=[0.0, 18.3, -46.4]))
+    with ros_context() as ctx:
+        node = FusionNode("nmni_mahony9", context=ctx, parameter_overrides=[
+            Parameter("algorithm", value="mahony"), Parameter("use_mag", value=True),
+            Parameter("reverse_tf", value=True), Parameter("world_frame_id", value="enu")])
+        feeder = rclpy.create_node("feeder9", context=ctx)
+        pub = feeder.create_publisher(Imu, "imu/data_raw", qos_profile_sensor_data)
+        pub_m = feeder.create_publisher(MagneticField, "imu/mag", qos_profile_sensor_data)
+        got = []
+        feeder.create_subscription(Imu, "imu/data", got.append, 50)
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(node)
+        ex.add_node(feeder)
+        assert spin_until(ex, lambda: pub.get_subscription_count() > 0 and pub_m.get_subscription_count() > 0, 5.0)
+        km = 0
+        for i in range(n):
+            # the mag runs slower (80 Hz): send it only when a new mag sample exists
+            while km < len(res.t_mag_ns) and res.t_mag_ns[km] <= res.t_ns[i]:
+                before = node.counts["mag_received"]
+                m = make_mag(ns_to_stamp(int(res.t_mag_ns[km])), "imu_link", res.mag[km])
+                for _ in range(20):
+                    pub_m.publish(m)
+                    if spin_until(ex, lambda: node.counts["mag_received"] > before, 0.5):
+                        break
+                km += 1
+            before = node.counts["received"]
+            msg = make_imu(ns_to_stamp(int(res.t_ns[i])), "imu_link", res.gyr[i], res.acc[i])
+            for _ in range(20):
+                pub.publish(msg)
+                if spin_until(ex, lambda: node.counts["received"] > before, 0.5):
+                    break
+        assert spin_until(ex, lambda: len(got) >= n - 5, 3.0)
+        assert node.counts["mag_received"] > 0.5 * n * 80.0 / RATE
+        q = msg_to_quat(got[-1].orientation)
+        assert math.degrees(quat_angle(quat_mul(q, quat_conj(q_true)))) < 2.0   # heading from the magnetometer
+        ts = node.transform(got[-1].header.stamp, "imu_link", q)
+        assert ts.header.frame_id == "imu_link" and ts.child_frame_id == "enu"
+        r = msg_to_quat(ts.transform.rotation)
+        assert np.allclose(quat_mul(r, q), [1.0, 0.0, 0.0, 0.0], atol=1e-12)
+        ex.shutdown()
+        node.destroy_node()
+        feeder.destroy_node()
