@@ -20,7 +20,27 @@ from imu_driver.common.params import ParamError
 from . import kernels as K
 from .core import FilterConfig, make_config
 
-__all__ = ["estimate", "estimate_full"]
+__all__ = ["estimate", "estimate_full", "VARIANTS"]
+
+_M = ("6d", "9d")
+#: Named configurations for evaluation tools: ``(name, estimate kwargs, modes, description)``.
+#: The improved rows carry the gains used for the README's BROAD table.
+VARIANTS = [
+    ("madgwick", dict(algorithm="madgwick", nmni=False), _M, "Madgwick, raw gyro, thesis β = 0.40"),
+    ("nmni_madgwick", dict(algorithm="madgwick", nmni=True), _M, "NMNI-Madgwick, thesis β = 0.40"),
+    ("madgwick_b0.04", dict(algorithm="madgwick", nmni=False, beta=0.04), _M, "Madgwick, raw gyro, β = 0.04"),
+    ("nmni_madgwick_b0.04", dict(algorithm="madgwick", nmni=True, beta=0.04), _M, "NMNI-Madgwick, β = 0.04"),
+    ("mahony", dict(algorithm="mahony", nmni=False), _M, "Mahony, raw gyro, thesis Kp/Ki"),
+    ("nmni_mahony", dict(algorithm="mahony", nmni=True), _M, "NMNI-Mahony, thesis Kp/Ki"),
+    ("complementary", dict(algorithm="complementary", nmni=False), _M, "complementary α = 0.98, raw gyro"),
+    ("nmni_complementary", dict(algorithm="complementary", nmni=True), _M, "NMNI-complementary α = 0.98"),
+    ("kalman", dict(algorithm="kalman", nmni=False), _M, "per-axis Kalman, thesis preset, raw gyro"),
+    ("nmni_kalman", dict(algorithm="kalman", nmni=True), _M, "NMNI per-axis Kalman, thesis preset"),
+    ("nmni_madgwick_improved", dict(algorithm="madgwick", nmni=True, variant="improved", beta=0.01), _M,
+     "improved NMNI-Madgwick (strapdown-frame acc low-pass, heading-only mag), β = 0.01"),
+    ("nmni_mahony_improved", dict(algorithm="mahony", nmni=True, variant="improved"), _M,
+     "improved NMNI-Mahony (strapdown-frame acc low-pass, heading-only mag), thesis Kp/Ki"),
+]
 
 
 def _arr(name: str, a, n: int | None = None) -> np.ndarray:
