@@ -404,3 +404,19 @@ def test_event_buffer_refills_on_pathological_input():
     np.testing.assert_array_equal(ev1, ev2)
     with pytest.raises(ValueError):
         Monitor().process(ch, t, x[:-1], y)
+
+
+def test_counters_per_hour():
+    # 3 warnings in the first hour, 5 in the second, at 50 Hz over 2.5 h
+    n = int(2.5 * 3600 * 50)
+    idx = np.array([100, 200, 300, 180_000 + 100, 180_000 + 200, 180_000 + 300, 180_000 + 400, 180_000 + 500])
+    m, ev, _ = run(make(n, idx))
+    c = m.counters()
+    assert c["warnings_total"] == 8
+    assert c["warnings_last_hour"] == 5 and c["warnings_this_hour"] == 0      # now in the third hour
+    assert c["hours"] == pytest.approx(2.5, abs=1e-3)
+    assert c["warnings_per_hour"] == pytest.approx(8 / 2.5, rel=1e-3)
+    m2, _, _ = run(make(int(1.5 * 3600 * 50), idx))
+    c2 = m2.counters()
+    assert c2["warnings_last_hour"] == 3 and c2["warnings_this_hour"] == 5
+    assert c2["faults_per_hour"] == 0.0 and c2["errors_per_hour"] == 0.0
