@@ -75,21 +75,50 @@ def _jobs(n: int | None) -> int:
     return n
 
 
+def _set_params(items: list[str], algos) -> dict[str, dict]:
+    """``["nmni_madgwick.beta=0.008"]`` -> ``{"nmni_madgwick": {"beta": 0.008}}`` (validated on a tiny run)."""
+    import numpy as np
+
+    from .tune import _num
+
+    by = {a.name: a for a in algos}
+    out: dict[str, dict] = {}
+    for item in items or []:
+        if "=" not in item or "." not in item.split("=", 1)[0]:
+            raise CliError(f"bad --set {item!r}; expected ALGO.NAME=VALUE")
+        lhs, v = item.split("=", 1)
+        algo, name = lhs.split(".", 1)
+        if algo not in by:
+            raise CliError(f"--set {item!r}: algorithm {algo!r} is not selected (--algos)")
+        out.setdefault(algo, {})[name] = _num(v, name)
+    for algo, kw in out.items():  # fail fast, one line, before the long run
+        z = np.zeros((4, 3))
+        z[:, 2] = 9.81
+        try:
+            by[algo].run(z, z, z + 1.0, 100.0, by[algo].modes[0], **kw)
+        except TypeError as e:
+            raise CliError(f"--set for {algo}: {e}") from None
+    return out
+
+
 def cmd_broad(a) -> int:
-    from .report import group_tables, plot_group_bars, plot_trial_errors, summary_table
+    from .report import group_matrix, group_tables, plot_group_bars, plot_trial_errors, summary_table
     from .runner import json_results, resolve_algorithms, run_benchmark
 
     algos = resolve_algorithms(_csv(a.algos))
     modes = _modes(a.mode)
+    params = _set_params(a.set, algos)
     paths, tgroups, order = _trial_paths(a.data, _csv(a.trials))
     results, errors, skipped = run_benchmark(paths, algos, modes, jobs=_jobs(a.jobs), keep_errors=bool(a.plots),
-                                             progress=not a.no_progress, head=a.head)
+                                             progress=not a.no_progress, head=a.head, params=params)
     print(f"## BROAD benchmark: {len(paths)} trial(s), {len(results)} algorithm/mode run(s)\n")
     print("Mean over trials (6D: constant heading offset removed; rest drift: |LSQ slope| of heading error "
           "after the last movement).\n")
     print(summary_table(results))
     if skipped:
         print("Not run (mode not supported): " + ", ".join(skipped) + "\n")
+    print("### Total RMSE [°] per group (mean over the group's trials)\n")
+    print(group_matrix(results, tgroups, order))
     print("### Per-group means\n")
     print(group_tables(results, tgroups, order))
     if a.json:
@@ -185,6 +214,8 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--json", default=None, metavar="FILE", help="write results JSON here")
     b.add_argument("--plots", default=None, metavar="DIR", help="write PNG plots here")
     b.add_argument("--jobs", type=int, default=1, metavar="N", help="parallel worker processes (0 = all cores)")
+    b.add_argument("--set", action="append", default=[], metavar="ALGO.NAME=VALUE",
+                   help="override one filter parameter, e.g. nmni_madgwick.beta=0.008 (repeatable)")
     b.set_defaults(fn=cmd_broad)
 
     t = sub.add_parser("tune", help="grid search -> TAGP (lowest mean total RMSE) + node parameter YAML")

@@ -8,7 +8,7 @@ import numpy as np
 
 from .broad import METRIC_KEYS, mean_metrics
 
-__all__ = ["summary_table", "group_tables", "group_means", "plot_trial_errors", "plot_group_bars"]
+__all__ = ["summary_table", "group_tables", "group_matrix", "group_means", "plot_trial_errors", "plot_group_bars"]
 
 _HEAD = ("total RMSE [°]", "heading RMSE [°]", "inclination RMSE [°]", "rest drift [°/min]")
 
@@ -51,6 +51,21 @@ def group_tables(results: dict, trial_groups: dict, group_order: list[str] | Non
             rows.append(f"| {g} | {n} | " + " | ".join(_f(m[k]) for k in METRIC_KEYS) + " |")
         parts.append("\n".join(rows) + "\n")
     return "\n".join(parts)
+
+
+def group_matrix(results: dict, trial_groups: dict, group_order: list[str] | None = None,
+                 metric: str = "total_rmse_deg") -> str:
+    """One row per ``algo/mode``, one column per group: the group mean of ``metric``."""
+    gm = group_means(results, trial_groups, group_order)
+    groups: list[str] = []
+    for per in gm.values():
+        for g in per:
+            if g not in groups:
+                groups.append(g)
+    rows = ["| algorithm/mode | " + " | ".join(groups) + " |", "|---|" + "---:|" * len(groups)]
+    for key, per in gm.items():
+        rows.append(f"| {key} | " + " | ".join(_f(per[g][1][metric]) if g in per else "-" for g in groups) + " |")
+    return "\n".join(rows) + "\n"
 
 
 def _plt():

@@ -174,9 +174,10 @@ def node_yaml(alg: Algorithm, values: dict[str, Any], node_name: str, mode: str)
     if hasattr(P, "CommonParams"):
         specs.append(P.CommonParams)
         vals[P.CommonParams] = {k: v for k, v in fixed.items() if k in P.CommonParams.names()}
+    merged = {**fixed, **values}  # the variant's fixed gains, overridden by the tuned values
     for s in spec_for(alg):
         specs.append(s)
-        vals[s] = {k: v for k, v in values.items() if k in s.names()}
+        vals[s] = {k: v for k, v in merged.items() if k in s.names()}
     lines = [f"# TAGP from `ptu-bench tune` for {alg.name}/{mode}; generated from nmni_fusion.params",
              f"{node_name}:", "  ros__parameters:"]
     for s in specs:
