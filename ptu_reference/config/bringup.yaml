@@ -36,3 +36,15 @@ lsm9ds1_sim:
   ros__parameters:
     frame_id: "channel_b_link"
     seed: 12
+
+# the industrial inclinometer channels sample at 50 Hz: low-pass by cut-off frequency (~10 Hz), not the
+# thesis' alpha = 0.9 that was chosen for 119 Hz
+/channel_a/inclinometer:
+  ros__parameters:
+    lp_mode: "f_cut"
+    lp_f_cut: 10.0
+
+/channel_b/inclinometer:
+  ros__parameters:
+    lp_mode: "f_cut"
+    lp_f_cut: 10.0
