@@ -128,3 +128,47 @@ def test_tune_finds_tagp_and_writes_a_fusion_yaml(tmp_path, capsys):
     MadgwickParams.from_dict({"beta": p["beta"]})
     NodeParams.from_dict({k: v for k, v in p.items() if k in NodeParams.names()})
     assert "TAGP (nmni_madgwick/6d): beta=" in capsys.readouterr().out
+
+
+def test_peers_are_enu_sensor_to_world_in_9d(tmp_path):
+    """Fusion's ENU setting and VQF's frame: the 9D heading must match the synthetic ENU reference."""
+    from ptu_reference.evaluation.broad import load_trial, trial_metrics
+    from ptu_reference.evaluation.peers import available, run_imufusion, run_vqf, run_vqf_offline
+
+    _write_synthetic(tmp_path / "01_s.hdf5")
+    t = load_trial(str(tmp_path / "01_s.hdf5"))
+    av = available()
+    runners = [(n, f) for n, f in (("vqf", run_vqf), ("vqf_offline", run_vqf_offline),
+                                   ("imufusion", run_imufusion)) if av[n]]
+    if not runners:
+        pytest.skip("no peers installed")
+    for name, fn in runners:
+        m = trial_metrics(fn(t.gyr, t.acc, t.mag, t.rate), t, "9d")
+        assert m["heading_rmse_deg"] < 3.0, (name, m)
+        assert m["inclination_rmse_deg"] < 2.0, (name, m)
+
+
+def test_convert_cli_writes_the_three_topics(tmp_path, capsys):
+    from rosbags.highlevel import AnyReader
+    from pathlib import Path
+
+    _write_synthetic(tmp_path / "01_s.hdf5", seconds=3.0)
+    out = tmp_path / "bag"
+    assert main(["convert", str(tmp_path / "01_s.hdf5"), str(out)]) == 0
+    with AnyReader([Path(out)]) as r:
+        counts = {c.topic: c.msgcount for c in r.connections}
+        types = {c.topic: c.msgtype for c in r.connections}
+        first = {}
+        for c, t_ns, raw in r.messages():
+            first.setdefault(c.topic, (t_ns, r.deserialize(raw, c.msgtype)))
+    assert counts == {"imu/data_raw": 300, "imu/mag": 300, "reference/orientation": 300}
+    assert types["reference/orientation"] == "geometry_msgs/msg/QuaternionStamped"
+    t_ns, mag = first["imu/mag"]
+    assert t_ns == 1000 * 10**9 and mag.header.stamp.sec == 1000
+    assert abs(mag.magnetic_field.y - 20e-6) < 1e-9  # µT -> tesla
+    assert first["imu/data_raw"][1].orientation_covariance[0] == -1.0
+    # an existing output is refused with one line
+    r2 = _cli("convert", str(tmp_path / "01_s.hdf5"), str(out))
+    assert "exists already" in _one_line_error(r2)
+    assert "not found" in _one_line_error(_cli("convert", "no_such_trial", str(tmp_path / "b2"),
+                                               "--data", str(tmp_path)))
