@@ -202,10 +202,23 @@ def cmd_throughput(a) -> int:
     return 0
 
 
+def cmd_list(a) -> int:
+    from .runner import registry
+
+    print("| algorithm | kind | modes | description |")
+    print("|---|---|---|---|")
+    for alg in registry().values():
+        print(f"| {alg.name} | {alg.kind} | {', '.join(alg.modes)} | {alg.description} |")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog=PROG, description="IMU suite evaluation harness (BROAD benchmark, tuning, bags, speed)")
-    sub = p.add_subparsers(dest="cmd", metavar="{broad,tune,convert,throughput}", parser_class=_Parser)
+    sub = p.add_subparsers(dest="cmd", metavar="{broad,tune,convert,throughput,list}", parser_class=_Parser)
     sub.required = True
+
+    ls = sub.add_parser("list", help="the available algorithms (project filters and installed peers)")
+    ls.set_defaults(fn=cmd_list)
 
     b = sub.add_parser("broad", help="BROAD benchmark of the project filters and the peers")
     _common(b)
