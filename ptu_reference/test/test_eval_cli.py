@@ -128,6 +128,29 @@ def test_tune_finds_tagp_and_writes_a_fusion_yaml(tmp_path, capsys):
     MadgwickParams.from_dict({"beta": p["beta"]})
     NodeParams.from_dict({k: v for k, v in p.items() if k in NodeParams.names()})
     assert "TAGP (nmni_madgwick/6d): beta=" in capsys.readouterr().out
+    # the real node accepts the file: no unknown parameter, the TAGP value is live
+    from imu_driver.common.ros_testing import ros_context
+    from nmni_fusion.node import FusionNode
+
+    with ros_context() as ctx:
+        node = FusionNode(node_name="madgwick", context=ctx,
+                          cli_args=["--ros-args", "--params-file", str(y)])
+        try:
+            assert node.params.unknown == []
+            assert node.get_parameter("beta").value == pytest.approx(rows[0]["params"]["beta"])
+            assert node.get_parameter("nmni").value is True
+        finally:
+            node.destroy_node()
+
+
+def test_list_shows_project_filters_and_peers(capsys):
+    from ptu_reference.evaluation.peers import available
+
+    assert main(["list"]) == 0
+    out = capsys.readouterr().out
+    assert "| nmni_mahony | project | 6d, 9d |" in out
+    if available()["vqf"]:
+        assert "| vqf | peer |" in out
 
 
 def test_peers_are_enu_sensor_to_world_in_9d(tmp_path):
