@@ -12,9 +12,7 @@ import math
 import time
 
 import numpy as np
-import rclpy
 from geometry_msgs.msg import TransformStamped, Vector3Stamped
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, MagneticField
 from std_srvs.srv import Trigger
@@ -239,23 +237,10 @@ class FusionNode(Node):
         return [("", level, msg, kv)]
 
 
-def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = FusionNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ValueError as e:  # a rejected start-up parameter: one line, non-zero exit
-        import sys
-        print(f"nmni-fusion: error: {e}", file=sys.stderr)
-        raise SystemExit(2)
-    finally:
-        if node is not None:
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
+def main(args=None) -> int:
+    """Console script ``nmni-fusion``: spin until Ctrl-C/SIGTERM; a bad start-up parameter is one line, exit 2."""
+    from imu_driver.node_main import run_node
+    return run_node(FusionNode, args, prog="nmni-fusion")
 
 
 if __name__ == "__main__":

@@ -12,10 +12,8 @@ No calibration file -> uncalibrated (tilt formulas) with a WARN.
 from __future__ import annotations
 
 import math
-import sys
 
 import numpy as np
-import rclpy
 from geometry_msgs.msg import Vector3Stamped
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, Temperature
@@ -188,22 +186,10 @@ class InclinometerNode(Node):
         return [("", level, "; ".join(msgs), kv)]
 
 
-def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = InclinometerNode()
-        rclpy.spin(node)
-    except KeyboardInterrupt:
-        pass
-    except ValueError as e:  # a rejected start-up parameter: one line, non-zero exit
-        print(f"oacp-inclinometer: error: {e}", file=sys.stderr)
-        raise SystemExit(2)
-    finally:
-        if node is not None:
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
+def main(args=None) -> int:
+    """Console script ``oacp-inclinometer``: spin until Ctrl-C/SIGTERM; a bad start-up parameter is one line, exit 2."""
+    from imu_driver.node_main import run_node
+    return run_node(InclinometerNode, args, prog="oacp-inclinometer")
 
 
 if __name__ == "__main__":
