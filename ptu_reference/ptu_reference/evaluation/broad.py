@@ -181,15 +181,20 @@ def load_trial(path: str, groups: dict[str, list[str]] | None = None) -> Trial:
 
 def load_trials(folder: str, names: list[str] | None = None) -> list[Trial]:
     """All (or the named) trials of ``folder``."""
-    files = list_trials(folder)
+    files = select_trials(list_trials(folder), names, folder)
     _, groups = load_groups(folder)
-    if names:
-        by = {os.path.splitext(os.path.basename(p))[0]: p for p in files}
-        unknown = [n for n in names if n not in by]
-        if unknown:
-            raise BroadError(f"unknown trial(s) {', '.join(unknown)} in {folder}")
-        files = [by[n] for n in names]
     return [load_trial(p, groups) for p in files]
+
+
+def select_trials(paths: list[str], names: list[str] | None, folder: str) -> list[str]:
+    """The paths of the named trials (file stem = trial name), in the given order; all when ``names`` is empty."""
+    if not names:
+        return list(paths)
+    by = {os.path.splitext(os.path.basename(p))[0]: p for p in paths}
+    bad = [n for n in names if n not in by]
+    if bad:
+        raise BroadError(f"unknown trial {bad[0]!r} in {folder}; available: {', '.join(by)}")
+    return [by[n] for n in names]
 
 
 # ---- metrics --------------------------------------------------------------------------------------------

@@ -38,19 +38,14 @@ def _modes(s: str) -> list[str]:
 
 def _trial_paths(data: str, names: list[str]) -> tuple[list[str], dict, list[str]]:
     """Validated trial paths (each opened once, so a non-BROAD file fails here) + groups + group order."""
-    from .broad import BroadError, list_trials, load_groups, load_trial
+    from .broad import list_trials, load_groups, load_trial, select_trials
 
     if os.path.isfile(data):
         paths, folder = [os.path.abspath(data)], os.path.dirname(os.path.abspath(data))
     else:
         paths, folder = list_trials(data), data
     order, groups = load_groups(folder)
-    if names:
-        by = {os.path.splitext(os.path.basename(p))[0]: p for p in paths}
-        bad = [n for n in names if n not in by]
-        if bad:
-            raise BroadError(f"unknown trial {bad[0]!r} in {folder}; available: {', '.join(by)}")
-        paths = [by[n] for n in names]
+    paths = select_trials(paths, names, folder)
     tgroups = {}
     for p in paths:
         t = load_trial(p, groups)
