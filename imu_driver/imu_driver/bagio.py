@@ -36,7 +36,8 @@ from typing import Any, Iterable, Iterator
 import numpy as np
 
 __all__ = ["BagWriter", "BagError", "read_messages", "read_raw", "read_arrays", "bag_info", "BagInfo",
-           "message_class", "message_to_arrays", "resolve_mcap", "SUITE_TYPES"]
+           "message_class", "message_to_arrays", "resolve_mcap", "SUITE_TYPES", "FIXED_LAYOUTS", "cdr_dtype",
+           "decode_fixed", "encode_fixed"]
 
 MAGIC = b"\x89MCAP0\r\n"
 
@@ -229,63 +230,36 @@ class BagInfo:
         return 0.0 if self.start_ns is None else (self.end_ns - self.start_ns) * 1e-9
 
 
-class _Stream:
-    """Minimal MCAP record parser that stops cleanly at a truncated record."""
+_REC = struct.Struct("<BQ").unpack_from       # opcode, record length
+_MSG = struct.Struct("<HIQ").unpack_from      # channel id, sequence, log time (then publish time, data)
 
-    def __init__(self, data: memoryview):
-        self.d = data
-        self.truncated = False
 
-    def records(self, start: int, end: int, nested: bool = False):
-        d = self.d
-        pos = start
-        while pos + 9 <= end:
-            op = d[pos]
-            (length,) = struct.unpack_from("<Q", d, pos + 1)
-            body = pos + 9
-            if body + length > end:
-                # a record cut off: inside an uncompressed chunk we can still read its complete messages
-                if op == 0x06 and not nested:
-                    yield from self._chunk(body, end, partial=True)
-                self.truncated = True
-                return
-            yield op, body, body + length
-            pos = body + length
-        if pos != end and not nested:
-            self.truncated = True
-
-    def _chunk(self, s: int, e: int, partial: bool = False):
-        d = self.d
-        try:
-            hdr = 8 + 8 + 8 + 4
-            (clen,) = struct.unpack_from("<I", d, s + hdr)
-            comp = bytes(d[s + hdr + 4: s + hdr + 4 + clen]).decode()
-            p = s + hdr + 4 + clen
-            (rlen,) = struct.unpack_from("<Q", d, p)
-            p += 8
-        except (struct.error, UnicodeDecodeError):
-            self.truncated = True
-            return
-        if comp == "":
-            yield from self.records(p, min(p + rlen, e), nested=True)
-            if p + rlen > e:
-                self.truncated = True
-            return
-        if partial:
-            self.truncated = True
-            return
-        raw = bytes(d[p: p + rlen])
-        if comp == "zstd":
-            import zstandard
-            data = zstandard.ZstdDecompressor().decompress(raw, max_output_size=2 ** 31)
-        elif comp == "lz4":
-            import lz4.frame
-            data = lz4.frame.decompress(raw)
-        else:
-            raise BagError(f"unsupported MCAP chunk compression {comp!r}")
-        sub = _Stream(memoryview(data))
-        for op, a, b in sub.records(0, len(data), nested=True):
-            yield op, (sub.d, a), b
+def _chunk_records(d, s: int, e: int, partial: bool):
+    """``(buffer, start, end, truncated)`` of the records inside the chunk record body ``d[s:e]``
+    (decompressed if needed), or None when nothing of it is readable."""
+    try:
+        hdr = 8 + 8 + 8 + 4
+        (clen,) = struct.unpack_from("<I", d, s + hdr)
+        comp = bytes(d[s + hdr + 4: s + hdr + 4 + clen]).decode()
+        p = s + hdr + 4 + clen
+        (rlen,) = struct.unpack_from("<Q", d, p)
+        p += 8
+    except (struct.error, UnicodeDecodeError):
+        return None
+    if comp == "":
+        return d, p, min(p + rlen, e), p + rlen > e
+    if partial:
+        return None
+    raw = bytes(d[p: p + rlen])
+    if comp == "zstd":
+        import zstandard
+        data = zstandard.ZstdDecompressor().decompress(raw, max_output_size=2 ** 31)
+    elif comp == "lz4":
+        import lz4.frame
+        data = lz4.frame.decompress(raw)
+    else:
+        raise BagError(f"unsupported MCAP chunk compression {comp!r}")
+    return data, 0, len(data), False
 
 
 def _string(d, p):
@@ -298,58 +272,95 @@ def read_raw(path, topics: Iterable[str] | None = None, info: BagInfo | None = N
     """Yield ``(topic, log_time_ns, msgtype, cdr_bytes)`` in file order, tolerant of truncation."""
     p = resolve_mcap(path)
     want = None if topics is None else {_norm(t) for t in topics}
-    data = memoryview(p.read_bytes())
-    st = _Stream(data)
+    data = p.read_bytes()
     schemas: dict[int, str] = {}
     channels: dict[int, tuple[str, str]] = {}
+    selected: dict[int, tuple[str, str] | None] = {}   # channel id -> (topic, type) or None (not wanted)
+    counts: dict[int, int] = {}
+    t_min = t_max = None
+    nmsg = 0
+    truncated = False
     if info is not None:
         info.path = p
 
-    def handle(op, d, a, b):
+    def meta(op, d, a):
         if op == 0x03:  # schema
             (sid,) = struct.unpack_from("<H", d, a)
-            name, _ = _string(d, a + 2)
-            schemas[sid] = name
+            schemas[sid] = _string(d, a + 2)[0]
         elif op == 0x04:  # channel
             cid, sid = struct.unpack_from("<HH", d, a)
-            topic, q = _string(d, a + 4)
+            topic = _string(d, a + 4)[0]
             channels[cid] = (topic, schemas.get(sid, ""))
+            selected[cid] = channels[cid] if want is None or _norm(topic) in want else None
+            counts.setdefault(cid, 0)
             if info is not None and topic not in info.topics:
                 info.topics[topic] = (schemas.get(sid, ""), 0)
-        elif op == 0x05:  # message
-            cid, _seq, log_time = struct.unpack_from("<HIQ", d, a)
-            if cid not in channels:
-                return None
-            topic, mtype = channels[cid]
-            if info is not None:
-                tt, c = info.topics.get(topic, (mtype, 0))
-                info.topics[topic] = (tt, c + 1)
-                info.messages += 1
-                info.start_ns = log_time if info.start_ns is None else min(info.start_ns, log_time)
-                info.end_ns = log_time if info.end_ns is None else max(info.end_ns, log_time)
-            if want is not None and _norm(topic) not in want:
-                return None
-            return topic, log_time, mtype, bytes(d[a + 22: b])
-        return None
 
-    for op, a, b in st.records(8, len(data)):
-        if op == 0x06:
-            for iop, ia, ib in st._chunk(a, b):
-                if isinstance(ia, tuple):
-                    d2, ia = ia
+    # the top level and every chunk are scanned by the same loop (a stack of at most two regions)
+    regions = [(data, 8, len(data), False)]
+    while regions:
+        d, pos, end, nested = regions.pop()
+        stop = False
+        while pos + 9 <= end:
+            op, length = _REC(d, pos)
+            body = pos + 9
+            nxt = body + length
+            if nxt > end:
+                # a record cut off: inside an uncompressed chunk we can still read its complete messages
+                truncated = True
+                if op == 0x06 and not nested:
+                    r = _chunk_records(d, body, end, partial=True)
+                    if r is not None:
+                        regions.append((r[0], r[1], r[2], True))
+                stop = True
+                break
+            if op == 0x05:  # message
+                cid, _seq, log_time = _MSG(d, body)
+                sel = selected.get(cid, False)
+                if sel is False:  # unknown channel
+                    pos = nxt
+                    continue
+                counts[cid] += 1
+                nmsg += 1
+                if t_min is None or log_time < t_min:
+                    t_min = log_time
+                if t_max is None or log_time > t_max:
+                    t_max = log_time
+                if sel is not None:
+                    yield sel[0], log_time, sel[1], d[body + 22: nxt]
+            elif op == 0x06 and not nested:
+                r = _chunk_records(d, body, nxt, partial=False)
+                if r is None:
+                    truncated = True
                 else:
-                    d2 = data
-                r = handle(iop, d2, ia, ib)
-                if r is not None:
-                    yield r
-        elif op == 0x02:  # footer: end of data
-            break
+                    truncated |= r[3]
+                    regions.append((d, nxt, end, False))   # continue the top level after the chunk
+                    regions.append((r[0], r[1], r[2], True))
+                    break
+            elif op == 0x02 and not nested:  # footer: end of data
+                stop = True
+                break
+            elif op in (0x03, 0x04):
+                meta(op, d, body)
+            pos = nxt
         else:
-            r = handle(op, data, a, b)
-            if r is not None:
-                yield r
+            if pos != end and not nested:
+                truncated = True
+            if nested:
+                continue
+            stop = True
+        if stop and not nested:
+            regions = [r for r in regions if r[3]]  # finish a partial chunk, nothing after it
     if info is not None:
-        info.truncated = st.truncated
+        for cid, c in counts.items():
+            topic, mtype = channels[cid]
+            tt, c0 = info.topics.get(topic, (mtype, 0))
+            info.topics[topic] = (tt, c0 + c)
+        info.messages += nmsg
+        if t_min is not None:
+            info.start_ns = t_min if info.start_ns is None else min(info.start_ns, t_min)
+            info.end_ns = t_max if info.end_ns is None else max(info.end_ns, t_max)
+        info.truncated = truncated
 
 
 def _norm(topic: str) -> str:
@@ -373,6 +384,204 @@ def bag_info(path) -> BagInfo:
     for _ in read_raw(path, topics=(), info=info):
         pass
     return info
+
+
+# ---- fixed-layout CDR codec (numpy, in bulk) -------------------------------------------------------------
+# Message types whose CDR layout is fixed except for the one variable-length ``header.frame_id``: after the
+# header every field is a primitive (or a fixed array of one).  ``(name, numpy base type, count)`` in message
+# order; nested structs are flattened (Vector3 -> x, y, z; Quaternion -> x, y, z, w, as in the .msg files).
+_HEADER = "header"
+FIXED_LAYOUTS: dict[str, tuple[tuple[str, str, int], ...]] = {
+    "sensor_msgs/msg/Imu": ((_HEADER, "", 0), ("orientation", "f8", 4), ("orientation_covariance", "f8", 9),
+                            ("angular_velocity", "f8", 3), ("angular_velocity_covariance", "f8", 9),
+                            ("linear_acceleration", "f8", 3), ("linear_acceleration_covariance", "f8", 9)),
+    "sensor_msgs/msg/MagneticField": ((_HEADER, "", 0), ("magnetic_field", "f8", 3),
+                                      ("magnetic_field_covariance", "f8", 9)),
+    "sensor_msgs/msg/Temperature": ((_HEADER, "", 0), ("temperature", "f8", 1), ("variance", "f8", 1)),
+    "geometry_msgs/msg/QuaternionStamped": ((_HEADER, "", 0), ("quaternion", "f8", 4)),
+    "geometry_msgs/msg/Vector3Stamped": ((_HEADER, "", 0), ("vector", "f8", 3)),
+    "rosgraph_msgs/msg/Clock": (("clock.sec", "i4", 1), ("clock.nanosec", "u4", 1)),
+}
+_ENCAP_LE = b"\x00\x01\x00\x00"   # plain CDR, little endian (0x00 0x00 = big endian)
+_DTYPES: dict[tuple, np.dtype] = {}
+
+
+def cdr_dtype(msgtype, frame_len: int = 0, big_endian: bool = False) -> np.dtype:
+    """Structured numpy dtype of one serialised message of a :data:`FIXED_LAYOUTS` type whose
+    ``header.frame_id`` has ``frame_len`` bytes (without the NUL).
+
+    Classic CDR (XCDR1, what rmw_fastrtps / rosbag2 write): 4-byte encapsulation header, then every primitive
+    aligned to its own size (8 for float64) counted from the END of the encapsulation; a string is a uint32
+    length including the NUL, the bytes, the NUL.  Fields: ``encap``, [``sec``, ``nanosec``, ``slen``,
+    ``frame_id``, ``nul``], then the layout's fields.  KeyError for other types."""
+    key = (_type_name(msgtype), int(frame_len), bool(big_endian))
+    dt = _DTYPES.get(key)
+    if dt is not None:
+        return dt
+    spec = FIXED_LAYOUTS[key[0]]
+    e = ">" if big_endian else "<"
+    names, formats, offsets = ["encap"], ["V4"], [0]
+    pos = 0  # relative to the end of the encapsulation header
+
+    def add(name, fmt, size, align):
+        nonlocal pos
+        pos = (pos + align - 1) // align * align
+        names.append(name)
+        formats.append(fmt)
+        offsets.append(4 + pos)
+        pos += size
+
+    for name, base, count in spec:
+        if name == _HEADER:
+            add("sec", e + "i4", 4, 4)
+            add("nanosec", e + "u4", 4, 4)
+            add("slen", e + "u4", 4, 4)
+            if frame_len:
+                add("frame_id", f"S{frame_len}", frame_len, 1)
+            add("nul", "u1", 1, 1)
+            continue
+        size = np.dtype(base).itemsize
+        add(name, (e + base, (count,)) if count > 1 else e + base, size * count, min(size, 8))
+    dt = np.dtype({"names": names, "formats": formats, "offsets": offsets, "itemsize": 4 + pos})
+    _DTYPES[key] = dt
+    return dt
+
+
+def _has_header(spec) -> bool:
+    return bool(spec) and spec[0][0] == _HEADER
+
+
+def decode_fixed(msgtype, msgs, *, strict: bool = False) -> dict[str, np.ndarray] | None:
+    """Decode a list of CDR messages of one :data:`FIXED_LAYOUTS` type in bulk (no rclpy).
+
+    Returns None for a type without a fixed layout, else a dict of arrays over the ``n`` messages:
+    ``ok`` (bool: decoded), ``t_ns`` (int64 header stamp; Clock: the clock), ``sec``, ``nanosec``,
+    ``frame_id`` (bytes array, ``S``), and every layout field as float64/int ``(n,)`` (count 1) or
+    ``(n, count)``.  Messages are grouped by (endianness, frame_id length, size), and each group is one
+    ``np.frombuffer`` over its concatenated payloads.  A message that does not have the layout (truncated,
+    wrong size, no NUL after the frame id, unknown encapsulation) gets ``ok = False`` and zeros, or raises
+    ``ValueError`` naming it with ``strict=True``.  Up to 7 trailing padding bytes are accepted."""
+    name = _type_name(msgtype)
+    spec = FIXED_LAYOUTS.get(name)
+    if spec is None:
+        return None
+    msgs = msgs if isinstance(msgs, list) else list(msgs)
+    n = len(msgs)
+    header = _has_header(spec)
+    out: dict[str, np.ndarray] = {"ok": np.zeros(n, bool)}
+    for fname, base, count in spec:
+        if fname != _HEADER:
+            out[fname] = np.zeros((n, count) if count > 1 else n, np.dtype(base).newbyteorder("="))
+    out["sec"] = np.zeros(n, np.int32)
+    out["nanosec"] = np.zeros(n, np.uint32)
+    frames = {}
+    if n:
+        lens = np.fromiter(map(len, msgs), np.int64, n)
+        buf = b"".join(msgs)
+        u8 = np.frombuffer(buf, np.uint8)
+        offs = np.zeros(n, np.int64)
+        np.cumsum(lens[:-1], out=offs[1:])
+        head = 16 if header else 4
+        fit = lens >= head
+        hd = np.zeros((n, head), np.uint8)
+        hd[fit] = u8[offs[fit, None] + np.arange(head)]
+        le = hd[:, 1] == 1
+        fit &= (hd[:, 0] == 0) & (hd[:, 1] <= 1)
+        if header:
+            slen = np.where(le, hd[:, 12:16].copy().view("<u4")[:, 0], hd[:, 12:16].copy().view(">u4")[:, 0])
+            slen = slen.astype(np.int64)
+            fit &= (slen >= 1) & (slen < 1 << 24)
+        else:
+            slen = np.ones(n, np.int64)
+        key = np.where(fit, (slen << 33) | (lens << 1) | le, -1)
+        keys, inv = np.unique(key, return_inverse=True)
+        inv = inv.reshape(-1)
+        for g, k in enumerate(keys.tolist()):
+            if k < 0:
+                continue
+            flen, size, little = (k >> 33) - 1, (k >> 1) & ((1 << 32) - 1), bool(k & 1)
+            dt = cdr_dtype(name, flen if header else 0, big_endian=not little)
+            if not dt.itemsize <= size < dt.itemsize + 8:
+                continue
+            if len(keys) == 1:
+                idx = None
+                a = np.frombuffer(buf, _with_itemsize(dt, size), n)
+            else:
+                idx = np.flatnonzero(inv == g)
+                a = np.frombuffer(b"".join([msgs[i] for i in idx.tolist()]), _with_itemsize(dt, size), len(idx))
+            good = a["nul"] == 0 if header else np.ones(len(a), bool)
+            sel = slice(None) if idx is None else idx
+            if not good.all():
+                sel = np.flatnonzero(good) if idx is None else idx[good]
+                a = a[good]
+            out["ok"][sel] = True
+            for fname, _base, _count in spec:
+                if fname != _HEADER:
+                    out[fname][sel] = a[fname]
+            if header:
+                out["sec"][sel] = a["sec"]
+                out["nanosec"][sel] = a["nanosec"]
+                if flen:
+                    frames.setdefault(flen, []).append((sel, a["frame_id"]))
+    if strict and not out["ok"].all():
+        bad = int(np.flatnonzero(~out["ok"])[0])
+        raise ValueError(f"message {bad} is not a {name} in plain CDR ({len(msgs[bad])} bytes)")
+    if "clock.sec" in out:
+        out["sec"] = out["clock.sec"].astype(np.int32)
+        out["nanosec"] = out["clock.nanosec"].astype(np.uint32)
+    out["t_ns"] = out["sec"].astype(np.int64) * 1_000_000_000 + out["nanosec"].astype(np.int64)
+    fid = np.zeros(n, f"S{max(frames, default=1)}")
+    for parts in frames.values():
+        for sel, f in parts:
+            fid[sel] = f
+    out["frame_id"] = fid
+    return out
+
+
+def _with_itemsize(dt: np.dtype, size: int) -> np.dtype:
+    if dt.itemsize == size:
+        return dt
+    f = dt.fields
+    return np.dtype({"names": list(dt.names), "formats": [f[k][0] for k in dt.names],
+                     "offsets": [f[k][1] for k in dt.names], "itemsize": size})
+
+
+def encode_fixed(msgtype, fields: dict, *, t_ns=None, frame_id: str = "") -> list[bytes]:
+    """CDR bytes (little endian, zero padding, as rclpy/rosbags write them) of one message per row.
+
+    ``fields``: layout field name -> ``(n,)`` / ``(n, count)`` values (missing fields are zero); ``t_ns`` the
+    header stamps (int ns; ``ValueError`` outside the int32-seconds range of builtin_interfaces/Time);
+    ``frame_id`` the same for every row."""
+    name = _type_name(msgtype)
+    spec = FIXED_LAYOUTS[name]
+    header = _has_header(spec)
+    fb = frame_id.encode() if header else b""
+    if t_ns is not None:
+        t = np.asarray(t_ns, dtype=np.int64).reshape(-1)
+        n = len(t)
+    else:
+        n = len(np.asarray(next(iter(fields.values()))))
+    dt = cdr_dtype(name, len(fb))
+    a = np.zeros(n, dt)
+    a["encap"] = np.void(_ENCAP_LE)
+    if header:
+        if t_ns is None:
+            raise ValueError(f"{name}: header stamps (t_ns) are required")
+        sec = t // 1_000_000_000
+        if n and (sec.min() < -2 ** 31 or sec.max() >= 2 ** 31):
+            raise ValueError("stamp out of the builtin_interfaces/Time range (int32 seconds)")
+        a["sec"] = sec
+        a["nanosec"] = t % 1_000_000_000
+        a["slen"] = len(fb) + 1
+        if fb:
+            a["frame_id"] = fb
+    for fname, value in fields.items():
+        if fname not in dt.names or fname in ("encap", "sec", "nanosec", "slen", "frame_id", "nul"):
+            raise KeyError(f"{name} has no fixed-layout field {fname!r}")
+        a[fname] = value
+    raw = a.tobytes()
+    sz = dt.itemsize
+    return [raw[i:i + sz] for i in range(0, len(raw), sz)]
 
 
 # ---- numpy conversion (offline replay) ------------------------------------------------------------------
@@ -407,28 +616,86 @@ def message_to_arrays(msg) -> dict[str, Any] | None:
     return None
 
 
-def read_arrays(path, topics: Iterable[str] | None = None) -> dict[str, dict[str, np.ndarray]]:
+def _suite_fields(mtype: str, d: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """The :func:`message_to_arrays` keys from a :func:`decode_fixed` result."""
+    out = {"t_ns": d["t_ns"]}
+    if mtype == "sensor_msgs/msg/Imu":
+        out.update(gyr=d["angular_velocity"], acc=d["linear_acceleration"], q=d["orientation"][:, [3, 0, 1, 2]])
+    elif mtype == "sensor_msgs/msg/MagneticField":
+        out["mag"] = d["magnetic_field"]
+    elif mtype == "sensor_msgs/msg/Temperature":
+        out["temperature"] = d["temperature"]
+    elif mtype == "geometry_msgs/msg/QuaternionStamped":
+        out["q"] = d["quaternion"][:, [3, 0, 1, 2]]
+    elif mtype == "geometry_msgs/msg/Vector3Stamped":
+        out["vec"] = d["vector"]
+    return out
+
+
+def _generic_rows(mtype: str, datas: list[bytes]) -> list[dict[str, Any] | None]:
+    from rclpy.serialization import deserialize_message
+    cls = message_class(mtype)
+    return [message_to_arrays(deserialize_message(x, cls)) for x in datas]
+
+
+def read_arrays(path, topics: Iterable[str] | None = None, *, fast: bool = True
+                ) -> dict[str, dict[str, np.ndarray]]:
     """Every (selected) topic as numpy arrays: ``t`` (s, header stamps), ``t_ns``, ``log_t_ns`` and the
-    per-type fields of :func:`message_to_arrays` stacked (e.g. ``gyr`` (N,3), ``q`` (N,4) wxyz).
-    Topic keys are given without a leading '/' except ``/clock``."""
-    acc: dict[str, dict[str, list]] = {}
-    for topic, t_ns, msg in read_messages(path, topics):
-        d = message_to_arrays(msg)
+    per-type fields of :func:`message_to_arrays` stacked (e.g. ``gyr`` (N,3), ``q`` (N,4) wxyz), plus
+    ``frame_id`` (of the first message).  Topic keys are given without a leading '/' except ``/clock``.
+
+    The :data:`FIXED_LAYOUTS` types are decoded in bulk by :func:`decode_fixed` (numpy, no per-message
+    deserialisation); other types, and any message of a fixed type that does not have the plain layout, go
+    through rclpy one by one (``fast=False``: everything does — the reference path, same result)."""
+    per: dict[str, tuple[str, list[int], list[bytes]]] = {}
+    for topic, t_ns, mtype, data in read_raw(path, topics):
+        slot = per.get(topic)
+        if slot is None:
+            slot = per[topic] = (mtype, [], [])
+        elif slot[0] != mtype:
+            raise BagError(f"topic {topic} has several message types ({slot[0]}, {mtype})")
+        slot[1].append(t_ns)
+        slot[2].append(data)
+    out: dict[str, dict[str, np.ndarray]] = {}
+    for topic, (mtype, logs, datas) in per.items():
+        key = topic if topic.startswith("/clock") else _norm(topic)
+        dec = decode_fixed(mtype, datas) if fast else None
+        if dec is None:
+            o = _stack_generic(logs, _generic_rows(mtype, datas))
+            if o is None:
+                continue
+        else:
+            o = {"log_t_ns": np.asarray(logs, dtype=np.int64)}
+            o.update({k: np.array(v, dtype=np.int64 if k == "t_ns" else float)
+                      for k, v in _suite_fields(mtype, dec).items()})
+            bad = np.flatnonzero(~dec["ok"])
+            if len(bad):  # odd messages: the generic path, row by row
+                rows = _generic_rows(mtype, [datas[i] for i in bad.tolist()])
+                for i, r in zip(bad.tolist(), rows):
+                    for k, v in r.items():
+                        if k in o:
+                            o[k][i] = v
+                    if i == 0 and "frame_id" in r:
+                        o["frame_id"] = r["frame_id"]
+            if _has_header(FIXED_LAYOUTS[mtype]) and "frame_id" not in o:
+                o["frame_id"] = dec["frame_id"][0].decode()
+        o["t"] = o["t_ns"] * 1e-9
+        out[key] = o
+    return out
+
+
+def _stack_generic(logs: list[int], rows: list[dict | None]) -> dict[str, Any] | None:
+    slot: dict[str, Any] = {"log_t_ns": []}
+    for t_ns, d in zip(logs, rows):
         if d is None:
             continue
-        key = topic if topic.startswith("/clock") else _norm(topic)
-        slot = acc.setdefault(key, {"log_t_ns": []})
         slot["log_t_ns"].append(t_ns)
         for k, v in d.items():
             if k == "frame_id":
                 slot.setdefault("frame_id", v)
                 continue
             slot.setdefault(k, []).append(v)
-    out: dict[str, dict[str, np.ndarray]] = {}
-    for topic, slot in acc.items():
-        o = {}
-        for k, v in slot.items():
-            o[k] = v if k == "frame_id" else np.asarray(v, dtype=np.int64 if k.endswith("t_ns") else float)
-        o["t"] = o["t_ns"] * 1e-9
-        out[topic] = o
-    return out
+    if not slot["log_t_ns"]:
+        return None
+    return {k: v if k == "frame_id" else np.asarray(v, dtype=np.int64 if k.endswith("t_ns") else float)
+            for k, v in slot.items()}

@@ -1,11 +1,11 @@
 """Field-log bags: the two inclination channels as rosbag2 MCAP, through the project's bag tools
-(:mod:`imu_driver.bagio`).  ``geometry_msgs/msg/Vector3Stamped`` is (de)serialised here with numpy in bulk
-(fixed CDR layout per frame id), which is ~50x faster than one rclpy call per message for the 2 x 540 000
-messages of a field-log day.  No ROS import.
+(:mod:`imu_driver.bagio`).  ``geometry_msgs/msg/Vector3Stamped`` is (de)serialised with numpy in bulk by the
+suite's fixed-layout CDR codec (:func:`imu_driver.bagio.encode_fixed` / :func:`~imu_driver.bagio.decode_fixed`),
+which is ~50x faster than one rclpy call per message for the 2 x 540 000 messages of a field-log day.
+No ROS import.
 """
 from __future__ import annotations
 
-import struct
 from pathlib import Path
 from typing import Callable, Iterable
 
@@ -19,68 +19,24 @@ TOPIC_A = "channel_a/inclination"
 TOPIC_B = "channel_b/inclination"
 FRAME_A = "inclinometer_a"
 FRAME_B = "inclinometer_b"
-_ENCAP = b"\x00\x01\x00\x00"   # CDR little endian
-
-
-def _layout(frame_len: int) -> np.dtype:
-    """Structured dtype of one serialised Vector3Stamped with a frame id of ``frame_len`` bytes (no NUL)."""
-    slen = frame_len + 1
-    vec_off = 4 + ((12 + slen + 7) // 8) * 8            # alignment is relative to the end of the encapsulation
-    return np.dtype({"names": ["encap", "sec", "nsec", "slen", "frame", "x", "y", "z"],
-                     "formats": ["V4", "<i4", "<u4", "<u4", f"S{slen}", "<f8", "<f8", "<f8"],
-                     "offsets": [0, 4, 8, 12, 16, vec_off, vec_off + 8, vec_off + 16],
-                     "itemsize": vec_off + 24})
-
-
 def encode_vector3_stamped(t_ns: np.ndarray, vec: np.ndarray, frame_id: str) -> list[bytes]:
-    """CDR bytes of one Vector3Stamped per row (stamp from ``t_ns``, ``vec`` (n, 3) or (n, 2) -> z = 0)."""
-    t_ns = np.asarray(t_ns, dtype=np.int64)
+    """CDR bytes of one Vector3Stamped per row (stamp from ``t_ns``, ``vec`` (n, 3) or (n, 2) -> z = 0);
+    the suite's fixed-layout codec :func:`imu_driver.bagio.encode_fixed`."""
+    from imu_driver.bagio import encode_fixed
     vec = np.asarray(vec, dtype=float)
-    fb = frame_id.encode()
-    dt = _layout(len(fb))
-    a = np.zeros(len(t_ns), dt)
-    a["encap"] = np.void(_ENCAP)
-    sec = t_ns // 1_000_000_000
-    if len(sec) and (sec.min() < -2 ** 31 or sec.max() >= 2 ** 31):
-        raise ValueError("stamp out of the builtin_interfaces/Time range (int32 seconds)")
-    a["sec"] = sec
-    a["nsec"] = t_ns % 1_000_000_000
-    a["slen"] = len(fb) + 1
-    a["frame"] = fb
-    a["x"] = vec[:, 0]
-    a["y"] = vec[:, 1]
-    if vec.shape[1] > 2:
-        a["z"] = vec[:, 2]
-    buf = a.tobytes()
-    sz = dt.itemsize
-    return [buf[i:i + sz] for i in range(0, len(buf), sz)]
+    if vec.ndim == 2 and vec.shape[1] == 2:
+        vec = np.column_stack([vec, np.zeros(len(vec))])
+    return encode_fixed(V3S_TYPE, {"vector": vec}, t_ns=t_ns, frame_id=frame_id)
 
 
 def decode_vector3_stamped(msgs: list[bytes]):
-    """``(t_ns (n,), vec (n, 3), frame_id)`` of CDR Vector3Stamped messages."""
-    n = len(msgs)
-    if n == 0:
+    """``(t_ns (n,), vec (n, 3), frame_id of the first)`` of CDR Vector3Stamped messages, decoded in bulk by
+    :func:`imu_driver.bagio.decode_fixed` (any mix of frame ids); ValueError for a message without the layout."""
+    from imu_driver.bagio import decode_fixed
+    if len(msgs) == 0:
         return np.zeros(0, np.int64), np.zeros((0, 3)), ""
-    first = msgs[0]
-    if len(first) < 16 or first[:2] != b"\x00\x01":
-        raise ValueError("not a little-endian CDR Vector3Stamped message")
-    (slen,) = struct.unpack_from("<I", first, 12)
-    dt = _layout(slen - 1)
-    if all(len(m) == dt.itemsize for m in msgs):
-        a = np.frombuffer(b"".join(msgs), dtype=dt)
-        if np.all(a["slen"] == slen):
-            t = a["sec"].astype(np.int64) * 1_000_000_000 + a["nsec"].astype(np.int64)
-            return t, np.column_stack([a["x"], a["y"], a["z"]]), first[16:16 + slen - 1].decode()
-    t = np.zeros(n, np.int64)
-    v = np.zeros((n, 3))
-    for i, m in enumerate(msgs):  # frame ids of different lengths: slow path
-        if len(m) < 16:
-            raise ValueError("truncated Vector3Stamped message")
-        sec, nsec, sl = struct.unpack_from("<iII", m, 4)
-        off = 4 + ((12 + sl + 7) // 8) * 8
-        t[i] = sec * 1_000_000_000 + nsec
-        v[i] = struct.unpack_from("<3d", m, off)
-    return t, v, first[16:16 + slen - 1].decode()
+    d = decode_fixed(V3S_TYPE, msgs, strict=True)
+    return d["t_ns"], d["vector"], d["frame_id"][0].decode()
 
 
 def write_channels(path, t_a, v_a, t_b, v_b, *, overwrite: bool = False,
