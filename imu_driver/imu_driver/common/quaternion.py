@@ -247,3 +247,36 @@ def world_frame_quat(frame: str) -> np.ndarray:
 def convert_world_frame(q_enu, frame: str) -> np.ndarray:
     """Express sensor-to-ENU orientation(s) relative to ``frame`` instead."""
     return quat_mul(world_frame_quat(frame), q_enu)
+
+
+# ---- scalar fast paths (one quaternion as plain floats; for per-sample hot paths such as node callbacks,
+# where numpy's per-call overhead on 4-element arrays dominates).  Same formulas as the vector versions
+# above (tested equal in imu_driver/test/test_common_quat_scalar.py); plain ``math``, so numba can
+# compile them too.
+import math as _math  # noqa: E402
+
+__all__ += ["quat_mul_scalar", "quat_to_rpy_scalar"]
+
+
+def quat_mul_scalar(aw: float, ax: float, ay: float, az: float,
+                    bw: float, bx: float, by: float, bz: float) -> tuple[float, float, float, float]:
+    """Hamilton product ``a ⊗ b`` of two quaternions given as floats; returns ``(w, x, y, z)``
+    (= :func:`quat_mul` on one pair)."""
+    return (aw * bw - ax * bx - ay * by - az * bz,
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw)
+
+
+def quat_to_rpy_scalar(w: float, x: float, y: float, z: float) -> tuple[float, float, float]:
+    """Roll, pitch, yaw (rad) of one quaternion given as floats (= :func:`quat_to_rpy`: normalised first,
+    pitch clipped to ±90° at gimbal lock); raises ``ValueError`` for a zero-norm or non-finite quaternion."""
+    n = _math.sqrt(w * w + x * x + y * y + z * z)
+    if not (n > 0.0 and _math.isfinite(n)):
+        raise ValueError("cannot normalise a zero-norm or non-finite quaternion")
+    w, x, y, z = w / n, x / n, y / n, z / n
+    roll = _math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    pitch = _math.asin(min(1.0, max(-1.0, 2 * (w * y - z * x))))
+    yaw = _math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    return roll, pitch, yaw
+
