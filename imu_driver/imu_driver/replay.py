@@ -8,12 +8,14 @@ Offline API (pure-ish: needs only the message packages, no rclpy context)::
     # calls on_imu(t_ns, msg) in log-time order as fast as possible; returns the number of messages fed
 
 CLI ``imu-replay BAG [--rate F] [--loop] [--topics a,b] [--no-clock] [--delay S]`` publishes into the graph
-(messages as recorded, /clock = each message's log time; exits at the end unless --loop);
+(messages as recorded, /clock = each message's log time; exits at the end unless --loop; a loop continues
+the time: each pass shifts the header stamps and /clock by the bag duration plus one sample period);
 ``imu-replay BAG --offline [--export out.npz]`` prints a per-topic summary (and saves the arrays).
 A missing / truncated / non-bag file gives ``imu-replay: error: ...`` and exit status 2.
 """
 from __future__ import annotations
 
+import struct
 import sys
 import time
 from pathlib import Path
@@ -56,6 +58,41 @@ def replay_offline(path, handlers: Mapping[str, Callable[[int, object], None]],
     return n
 
 
+def loop_period_ns(msgs) -> int:
+    """One sample period of a bag (sorted raw messages): the median step between distinct log times of its
+    most frequent topic (1 s when no topic has two distinct times).  ``--loop`` adds it to the duration."""
+    by_topic: dict[str, list[int]] = {}
+    for topic, t_ns, _m, _d in msgs:
+        by_topic.setdefault(topic, []).append(t_ns)
+    best = max(by_topic.values(), key=len) if by_topic else []
+    d = np.diff(np.unique(np.asarray(best, dtype=np.int64)))
+    return int(np.median(d)) if len(d) else 1_000_000_000
+
+
+_STAMP_TYPES = ("std_msgs/Header", "builtin_interfaces/Time")
+
+
+def _stamp_first(msgtype: str) -> bool:
+    """True when the type's first field is a std_msgs/Header or a builtin_interfaces/Time (its CDR stamp is
+    then always at bytes 4..12, right after the encapsulation)."""
+    try:
+        fields = message_class(msgtype).get_fields_and_field_types()
+    except (BagError, AttributeError):
+        return False
+    first = next(iter(fields.values()), "")
+    return first in _STAMP_TYPES
+
+
+def _shift_stamp(data: bytes, offset_ns: int) -> bytes:
+    """CDR bytes with the leading stamp (header.stamp or a Time) moved by ``offset_ns``."""
+    if len(data) < 12 or data[0] != 0 or data[1] > 1:
+        return data
+    e = "<" if data[1] == 1 else ">"
+    sec, nsec = struct.unpack_from(e + "iI", data, 4)
+    ns = sec * 1_000_000_000 + nsec + int(offset_ns)
+    return data[:4] + struct.pack(e + "iI", ns // 1_000_000_000, ns % 1_000_000_000) + data[12:]
+
+
 def _make_node_class():
     from rclpy.clock import Clock, ClockType
     from rclpy.node import Node
@@ -65,7 +102,12 @@ def _make_node_class():
     from .common.msg_conv import ns_to_stamp
 
     class ReplayNode(Node):
-        """Publishes a bag's messages at ``rate`` x recorded speed, with /clock; loops if asked."""
+        """Publishes a bag's messages at ``rate`` x recorded speed, with /clock; loops if asked.
+
+        ``loop=True`` keeps time monotonic: pass k (from 0) is published with its log times, its header stamps
+        (types whose first field is a Header or a Time) and /clock shifted by ``k * loop_ns``, where
+        ``loop_ns`` = bag duration + one sample period (:func:`loop_period_ns`); the wall schedule follows
+        the same continuous timeline.  Other message types are republished unchanged."""
 
         def __init__(self, node_name: str = "replay", *, bag: str | Path, rate: float = 1.0, loop: bool = False,
                      topics: Iterable[str] | None = None, publish_clock: bool = True, delay: float = 0.5,
@@ -86,6 +128,11 @@ def _make_node_class():
                     self.pubs[topic] = self.create_publisher(message_class(mtype), topic, qos)
             self.clock_pub = self.create_publisher(ClockMsg, "/clock", 10) if publish_clock else None
             self.t_first = self.msgs[0][1]
+            self.period_ns = loop_period_ns(self.msgs)
+            #: --loop: each pass is shifted by the bag duration plus one period (log times, stamps, /clock)
+            self.loop_ns = self.msgs[-1][1] - self.t_first + self.period_ns
+            self.offset_ns = 0
+            self._stamped = {t for t, _t, m, _d in self.msgs if _stamp_first(m)}
             self.i = 0
             self.loops = 0
             self.published = 0
@@ -106,25 +153,30 @@ def _make_node_class():
                 self._start = now + self._delay
             if self.finished or time.monotonic() < self._start:
                 return
+            # one continuous timeline: loop k plays the bag shifted by k * loop_ns (sim time never goes back)
             bag_now = self.t_first + int((time.monotonic() - self._start) * self.rate * 1e9)
             last = None
-            while self.i < len(self.msgs) and self.msgs[self.i][1] <= bag_now:
-                topic, t_ns, _m, data = self.msgs[self.i]
-                pub = self.pubs.get(topic)
-                if pub is not None:
-                    pub.publish(data)
-                    self.published += 1
-                last = t_ns
-                self.i += 1
+            msgs, n = self.msgs, len(self.msgs)
+            while True:
+                off = self.offset_ns
+                while self.i < n and msgs[self.i][1] + off <= bag_now:
+                    topic, t_ns, _m, data = msgs[self.i]
+                    pub = self.pubs.get(topic)
+                    if pub is not None:
+                        pub.publish(_shift_stamp(data, off) if off and topic in self._stamped else data)
+                        self.published += 1
+                    last = t_ns + off
+                    self.i += 1
+                if self.i < n:
+                    break
+                if not self.loop:
+                    self.finished = True
+                    break
+                self.i = 0
+                self.loops += 1
+                self.offset_ns += self.loop_ns
             if last is not None and self.clock_pub is not None:
                 self.clock_pub.publish(ClockMsg(clock=ns_to_stamp(last)))
-            if self.i >= len(self.msgs):
-                if self.loop:
-                    self.i = 0
-                    self.loops += 1
-                    self._start = time.monotonic()
-                else:
-                    self.finished = True
 
     return ReplayNode
 
@@ -166,7 +218,8 @@ def main(args=None) -> int:
     ap = argparse.ArgumentParser(prog="imu-replay", description="replay a rosbag2 MCAP bag")
     ap.add_argument("bag", help="bag directory or .mcap file")
     ap.add_argument("--rate", type=float, default=1.0, help="playback speed factor (default 1.0)")
-    ap.add_argument("--loop", action="store_true", help="start over at the end")
+    ap.add_argument("--loop", action="store_true", help="play again at the end, time continuing (stamps and /clock shifted by "
+                                                       "the bag duration + one sample period per pass)")
     ap.add_argument("--topics", default=None, help="comma-separated topics (default all)")
     ap.add_argument("--no-clock", action="store_true", help="do not publish /clock")
     ap.add_argument("--delay", type=float, default=0.5, help="wall seconds before the first message (default 0.5)")

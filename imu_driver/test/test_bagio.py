@@ -1,4 +1,5 @@
 """bagio: rosbag2 MCAP writer/reader round trip, determinism, crash tolerance, bad files."""
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -116,3 +117,145 @@ def test_bad_files(tmp_path):
     _write(tmp_path / "bag", _messages(3))
     with pytest.raises(BagError, match="exists"):
         BagWriter(tmp_path / "bag")
+
+
+# ---- bulk fixed-layout CDR codec == rclpy -------------------------------------------------------------
+from imu_driver.bagio import FIXED_LAYOUTS, decode_fixed, encode_fixed  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[2]
+FIXED_TYPES = [t for t in FIXED_LAYOUTS if t != "rosgraph_msgs/msg/Clock"]
+
+
+def _flat(v):
+    """A message field as a flat list in .msg order (nested structs flattened, like FIXED_LAYOUTS)."""
+    if hasattr(v, "get_fields_and_field_types"):
+        return [x for f in v.get_fields_and_field_types() for x in _flat(getattr(v, f))]
+    if hasattr(v, "__len__") and not isinstance(v, (str, bytes)):
+        return [float(x) for x in v]
+    return [v]
+
+
+def _assert_decoded_equals(mtype, raws, msgs):
+    d = decode_fixed(mtype, raws)
+    assert d["ok"].all()
+    for i, m in enumerate(msgs):
+        for name, _base, count in FIXED_LAYOUTS[mtype]:
+            if name == "header":
+                assert d["t_ns"][i] == m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
+                assert (d["sec"][i], d["nanosec"][i]) == (m.header.stamp.sec, m.header.stamp.nanosec)
+                assert d["frame_id"][i].decode() == m.header.frame_id
+                continue
+            want = _flat(getattr(m, name))
+            got = d[name][i].tolist() if count > 1 else [d[name][i].item()]
+            assert len(want) == count and got == want, (mtype, name, i)
+
+
+@pytest.mark.parametrize("bag", ["static", "dynamic", "vibration"])
+def test_fast_decode_equals_rclpy_on_shipped_bags(bag):
+    from rclpy.serialization import deserialize_message
+
+    from imu_driver.bagio import message_class
+    path = ROOT / "bags" / bag
+    if not path.exists():
+        pytest.skip("shipped bags not present")
+    per: dict = {}
+    for topic, _t, mtype, data in read_raw(path):
+        per.setdefault((topic, mtype), []).append(data)
+    assert {m for _, m in per} <= set(FIXED_TYPES)
+    for (topic, mtype), raws in per.items():
+        cls = message_class(mtype)
+        _assert_decoded_equals(mtype, raws, [deserialize_message(r, cls) for r in raws])
+    # read_arrays: the bulk path gives exactly the generic (rclpy per message) result
+    fast, slow = read_arrays(path), read_arrays(path, fast=False)
+    assert list(fast) == list(slow)
+    for topic in fast:
+        assert list(fast[topic]) == list(slow[topic])
+        for k, v in fast[topic].items():
+            if k == "frame_id":
+                assert v == slow[topic][k]
+            else:
+                assert v.dtype == slow[topic][k].dtype
+                np.testing.assert_array_equal(v, slow[topic][k])
+
+
+def _random_message(mtype, rng, frame):
+    from imu_driver.bagio import message_class
+    m = message_class(mtype)()
+    m.header.stamp.sec = int(rng.integers(-2 ** 31, 2 ** 31))
+    m.header.stamp.nanosec = int(rng.integers(0, 1_000_000_000))
+    m.header.frame_id = frame
+
+    def fill(obj):
+        for f, typ in obj.get_fields_and_field_types().items():
+            if f == "header":
+                continue
+            v = getattr(obj, f)
+            if hasattr(v, "get_fields_and_field_types"):
+                fill(v)
+            elif typ.startswith("double["):
+                setattr(obj, f, rng.normal(size=len(v)) * 10.0 ** rng.integers(-8, 8))
+            else:
+                setattr(obj, f, float(rng.normal() * 10.0 ** rng.integers(-8, 8)))
+    fill(m)
+    return m
+
+
+@pytest.mark.parametrize("mtype", FIXED_TYPES)
+def test_fast_decode_equals_rclpy_random_frame_ids(mtype):
+    from rclpy.serialization import deserialize_message, serialize_message
+
+    from imu_driver.bagio import _typestore, message_class
+    rng = np.random.default_rng(zlib.crc32(mtype.encode()))
+    frames = ["", "a", "ab", "abc", "imu_link", "x" * 7, "x" * 8, "x" * 9, "ümlaut_frame", "f" * 40]
+    msgs = [_random_message(mtype, rng, frames[int(rng.integers(len(frames)))]) for _ in range(300)]
+    raws = [bytes(serialize_message(m)) for m in msgs]
+    assert len({len(r) for r in raws}) > 1  # several frame-id lengths in one batch
+    _assert_decoded_equals(mtype, raws, msgs)
+    # one group only (the single np.frombuffer path)
+    same = [r for r, m in zip(raws, msgs) if m.header.frame_id == msgs[0].header.frame_id]
+    _assert_decoded_equals(mtype, same, [m for m in msgs if m.header.frame_id == msgs[0].header.frame_id])
+    # big-endian CDR (rosbags can write it) decodes to the same values
+    ts = _typestore()
+    be = [bytes(ts.serialize_cdr(ts.deserialize_cdr(r, mtype), mtype, little_endian=False)) for r in raws[:50]]
+    assert be[0][1] == 0
+    _assert_decoded_equals(mtype, be, msgs[:50])
+    # the encoder: rclpy reads it back, and it is byte-identical to the canonical (zero-padding) CDR
+    cls = message_class(mtype)
+    d = decode_fixed(mtype, raws)
+    fields = {n: d[n] for n, _b, _c in FIXED_LAYOUTS[mtype] if n != "header"}
+    enc = encode_fixed(mtype, fields, t_ns=d["t_ns"], frame_id="imu_link")
+    for i in (0, 1, 299):
+        back = deserialize_message(enc[i], cls)
+        msgs[i].header.frame_id = "imu_link"
+        assert back == msgs[i]
+        assert enc[i] == bytes(ts.serialize_cdr(ts.deserialize_cdr(enc[i], mtype), mtype))
+
+
+def test_odd_messages_fall_back_to_rclpy(tmp_path):
+    from rclpy.serialization import serialize_message
+    from rosgraph_msgs.msg import Clock
+    rng = np.random.default_rng(7)
+    imus = [_random_message("sensor_msgs/msg/Imu", rng, "imu_link") for _ in range(40)]
+    for k, m in enumerate(imus):
+        m.header.stamp = ns_to_stamp(1_000_000_000 + k * 1_000_000)
+    raws = [bytes(serialize_message(m)) for m in imus]
+    raws[3] = raws[3] + b"\x07" * 8          # 8 trailing bytes: not the fixed layout (rclpy ignores them)
+    raws[4] = raws[4] + b"\x00" * 4          # up to 7 bytes of trailing padding are accepted
+    d = decode_fixed("sensor_msgs/msg/Imu", raws)
+    assert d["ok"].tolist() == [i != 3 for i in range(40)]
+    with pytest.raises(ValueError, match="message 3 "):
+        decode_fixed("sensor_msgs/msg/Imu", raws, strict=True)
+    assert not decode_fixed("sensor_msgs/msg/Imu", [raws[0][:20], b"\x00\x03" + raws[0][2:]])["ok"].any()
+    assert decode_fixed("std_msgs/msg/String", raws) is None
+    with BagWriter(tmp_path / "odd") as w:
+        w.add_topic("imu/data_raw", "sensor_msgs/msg/Imu")
+        for k, r in enumerate(raws):
+            w.write("imu/data_raw", 1_000_000_000 + k * 1_000_000, r)
+            w.write("/clock", 1_000_000_000 + k * 1_000_000, Clock(clock=ns_to_stamp(1_000_000_000 + k)))
+    fast, slow = read_arrays(tmp_path / "odd"), read_arrays(tmp_path / "odd", fast=False)
+    for topic in ("imu/data_raw", "/clock"):
+        assert list(fast[topic]) == list(slow[topic])
+        for k, v in fast[topic].items():
+            np.testing.assert_array_equal(v, slow[topic][k])
+    np.testing.assert_array_equal(fast["/clock"]["t_ns"], 1_000_000_000 + np.arange(40))
+    assert fast["imu/data_raw"]["gyr"][3].tolist() == _flat(imus[3].angular_velocity)

@@ -1,11 +1,16 @@
 #!/usr/bin/env python3
 """Offline bag replay speed: write a 1-hour 119 Hz MCAP bag (imu/data_raw + imu/mag), then replay it
-(1) offline: imu_driver.bagio.read_arrays + nmni_fusion.batch.estimate (the offline replay mode, no DDS),
+(1) offline: imu_driver.bagio.read_arrays + nmni_fusion.batch.estimate (the offline replay mode, no DDS), with
+    the bulk numpy CDR codec (default) and, as the peer in the same run, the generic path
+    (read_arrays(fast=False): one rclpy deserialisation per message, what read_arrays did before the codec),
 (2) through the real FusionNode in-process over DDS (serialized messages straight from the bag, reliable QoS,
     flow-controlled so nothing is lost) on the first --node-minutes of the bag,
 and print each as a multiple of real time.
 
     .venv/bin/python ptu_reference/benchmarks/bench_replay.py --hours 1 --rate 119 --bag /tmp/replay_1h
+
+``--keep`` keeps the bag, ``--reuse`` reads an existing bag of the right size instead of writing it again,
+``--no-generic`` skips the (slow) per-message peer.
 """
 from __future__ import annotations
 
@@ -39,12 +44,23 @@ def make_bag(path: str, hours: float, rate: float) -> int:
     return n
 
 
-def offline(path: str, rate: float, **kw) -> tuple[float, float, int]:
+def _bag_has(path: str, n: int) -> bool:
+    from imu_driver.bagio import BagError, bag_info
+    try:
+        info = bag_info(path)
+    except BagError:
+        return False
+    return (not info.truncated and info.topics.get("imu/data_raw", ("", 0))[1] == n
+            and info.topics.get("imu/mag", ("", 0))[1] == n)
+
+
+def offline(path: str, rate: float, fast: bool = True, **kw) -> tuple[float, float, int]:
     from imu_driver.bagio import read_arrays
     from nmni_fusion.batch import estimate
 
+    estimate(np.zeros((10, 3)), np.tile([0.0, 0.0, 9.81], (10, 1)), None, rate=rate, **kw)  # JIT warm-up, untimed
     t0 = time.perf_counter()
-    a = read_arrays(path, topics=["imu/data_raw", "imu/mag"])
+    a = read_arrays(path, topics=["imu/data_raw", "imu/mag"], fast=fast)
     t1 = time.perf_counter()
     imu = a["imu/data_raw"]
     q = estimate(imu["gyr"], imu["acc"], None, rate=rate, **kw)
@@ -107,24 +123,36 @@ def main(argv=None):
     ap.add_argument("--bag", default="/tmp/replay_bench_bag")
     ap.add_argument("--node-minutes", type=float, default=5.0, help="bag minutes replayed through the node")
     ap.add_argument("--keep", action="store_true", help="keep the bag")
+    ap.add_argument("--reuse", action="store_true", help="reuse an existing bag with the expected message count")
+    ap.add_argument("--no-generic", action="store_true", help="skip the generic per-message read (the peer)")
     a = ap.parse_args(argv)
     t0 = time.perf_counter()
-    n = make_bag(a.bag, a.hours, a.rate)
-    tw = time.perf_counter() - t0
+    n = int(round(a.hours * 3600 * a.rate))
+    written = "reused"
+    if not (a.reuse and _bag_has(a.bag, n)):
+        n = make_bag(a.bag, a.hours, a.rate)
+        written = f"written in {time.perf_counter() - t0:.1f} s"
     size = sum(os.path.getsize(os.path.join(r, f)) for r, _, fs in os.walk(a.bag) for f in fs)
     dur = n / a.rate
     print(f"bag: {n} imu/data_raw + {n} imu/mag messages, {dur / 3600:.2f} h at {a.rate:g} Hz, "
-          f"{size / 2**20:.1f} MiB, written in {tw:.1f} s\n")
+          f"{size / 2**20:.1f} MiB, {written}\n")
     print("| replay | input | wall [s] | × real time |")
     print("|---|---|---:|---:|")
-    for alg, nm in (("madgwick", True), ("mahony", True)):
-        tr, te, k = offline(a.bag, a.rate, algorithm=alg, nmni=nm)
-        print(f"| offline read_arrays + batch.estimate ({'nmni_' if nm else ''}{alg}, 6D) | {dur / 3600:.2f} h | "
+    reads = {}
+    runs = [(True, "madgwick"), (True, "mahony")] + ([] if a.no_generic else [(False, "madgwick")])
+    for fast, alg in runs:
+        tr, te, k = offline(a.bag, a.rate, fast=fast, algorithm=alg, nmni=True)
+        reads.setdefault(fast, tr)
+        how = "bulk CDR codec" if fast else "fast=False: rclpy per message (before)"
+        print(f"| offline read_arrays ({how}) + batch.estimate (nmni_{alg}, 6D) | {dur / 3600:.2f} h | "
               f"{tr + te:.2f} (read {tr:.2f}, filter {te:.3f}) | {dur / (tr + te):,.0f} |")
     if a.node_minutes > 0:
         wall, sent, out = through_node(a.bag, a.node_minutes, a.rate)
         print(f"| bag -> FusionNode over DDS, in-process (nmni_madgwick, 6D) | first {sent / a.rate / 60:.1f} min | "
               f"{wall:.1f} ({out}/{sent} outputs) | {sent / a.rate / wall:,.1f} |")
+    if False in reads:
+        print(f"\nread_arrays: bulk codec {reads[True]:.2f} s vs rclpy per message {reads[False]:.2f} s "
+              f"({reads[False] / reads[True]:.1f}x faster, same run)")
     if not a.keep:
         shutil.rmtree(a.bag, ignore_errors=True)
     return 0
