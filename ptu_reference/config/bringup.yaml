@@ -11,13 +11,13 @@ suite_bringup:
   ros__parameters:
     disable: [""]
 
-# the simulated PTU-C46 bench: the default job is finite (15.9 s of sim time, 2 cycles of 0<->90 deg pitch
-# at 45 deg/s) played at twice real time
+# the simulated PTU-C46 bench: the default job is finite: the thesis' tilt steps (pitch 10->60 deg, then roll
+# -10->30 deg at 50 deg/s with rests, ~25 s of sim time) played at twice real time.  (The 0<->90 deg profiles are
+# available with --profile back_and_forth; near +-90 deg pitch the accelerometer inclinometers' roll is
+# undefined, so the two channels disagree there and the redundancy monitor rightly raises FAULT.)
 ptu_bench:
   ros__parameters:
-    profile: "back_and_forth"
-    axis: "pitch"
-    cycles: 2
+    profile: "tilt_steps"
     rate: 476.0
     real_time_factor: 2.0
     start_delay_s: 1.0
