@@ -10,7 +10,7 @@ import math
 import numpy as np
 
 from imu_driver.common.params import ParamError
-from imu_driver.common.quaternion import quat_conj, quat_mul, quat_to_rpy, world_frame_quat
+from imu_driver.common.quaternion import quat_conj, quat_mul, quat_mul_scalar, quat_to_rpy, world_frame_quat
 
 from . import kernels as K
 from .params import (ALGORITHM_SPECS, ALGORITHMS, CommonParams, ImprovedParams, NmniParams, check_kw)
@@ -163,6 +163,11 @@ class OrientationFilter:
     def rpy(self) -> np.ndarray:
         return quat_to_rpy(self.q)
 
+    def orientation(self) -> tuple[float, float, float, float]:
+        """:attr:`q` as a tuple of floats ``(w, x, y, z)`` (same values, computed without numpy temporaries;
+        the per-sample fast path used by the node)."""
+        return quat_mul_scalar(*self.config.frame_q.tolist(), *self.st[0:4].tolist())
+
     @property
     def bias(self) -> np.ndarray:
         return self.nm[K.NM_BIAS:K.NM_BIAS + 3].copy()
@@ -178,6 +183,15 @@ class OrientationFilter:
     @property
     def gated_rate(self) -> np.ndarray:
         return self.nm[K.NM_G:K.NM_G + 3].copy()
+
+    def update_scalar(self, gx: float, gy: float, gz: float, ax: float, ay: float, az: float,
+                      mx: float = 0.0, my: float = 0.0, mz: float = 0.0, use_mag: bool = False,
+                      dt: float = 0.01) -> str:
+        """:meth:`update` for one sample given as Python floats (no array indexing or conversion; the node's
+        fast path): the same kernel call, the same status names."""
+        c = self.config
+        return STATUS_NAMES[K.step(self.st, self.nm, self.buf, c.fp, c.code, gx, gy, gz, ax, ay, az, mx, my, mz,
+                                   use_mag, dt)]
 
     def update(self, gyr, acc, mag=None, dt: float = 0.01) -> str:
         g = gyr

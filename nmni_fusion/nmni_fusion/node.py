@@ -17,9 +17,9 @@ from rclpy.node import Node
 from sensor_msgs.msg import Imu, MagneticField
 from std_srvs.srv import Trigger
 
-from imu_driver.common.msg_conv import (cov_diag, imu_to_arrays, make_imu, make_vector3_stamped, mag_to_array,
-                                        quat_to_msg, stamp_to_sec)
+from imu_driver.common.msg_conv import cov_diag, quat_to_msg, stamp_to_sec
 from imu_driver.common.params import ParamSpec
+from imu_driver.common.quaternion import quat_to_rpy_scalar
 from imu_driver.common.ros_node import DiagnosticsPublisher, SpecParameters, sensor_qos_kwargs
 
 from .core import OrientationFilter, make_config, tf_rotation
@@ -29,6 +29,12 @@ from .params import (ALGORITHM_SPECS, CommonParams, ComplementaryParams, Improve
 __all__ = ["FusionNode", "main", "all_specs", "config_yaml", "OK", "WARN", "ERROR"]
 
 OK, WARN, ERROR = 0, 1, 2  # diagnostic_msgs/DiagnosticStatus levels as ints
+
+#: Default depth of the (best-effort, sensor-data) input queues imu/data_raw and imu/mag.  rclpy's sensor-data
+#: profile has depth 5 (5 ms at 1 kHz): a short scheduling hiccup of the node's thread then drops samples, and
+#: every dropped sample is a gap in the gyro integration.  Override per topic with the standard parameters
+#: ``qos_overrides./<ns>/imu/data_raw.subscription.depth`` (and ``.reliability``, ``.history``).
+INPUT_QUEUE_DEPTH = 100
 
 FILTER_SPECS = (CommonParams, NmniParams, ImprovedParams, MadgwickParams, MahonyParams, ComplementaryParams,
                 KalmanParams)
@@ -74,14 +80,20 @@ class FusionNode(Node):
         self._last_skip_wall = -1e9
         self._rx_times: collections.deque = collections.deque(maxlen=20000)
         self._mag: np.ndarray | None = None
+        self._mag_xyz: tuple[float, float, float] = (0.0, 0.0, 0.0)
         self._mag_t: float | None = None
+        self._npar: NodeParams = npar
+        self._q_cov = np.array(cov_diag(npar.orientation_stddev))
+        self._rpy_msg = Vector3Stamped()  # reused: publish() serialises synchronously
         self._start_wall = time.monotonic()
         self.pub_imu = self.create_publisher(Imu, "imu/data", 10)
         self.pub_rpy = self.create_publisher(Vector3Stamped, "imu/rpy", 10)
-        self.sub_imu = self.create_subscription(Imu, "imu/data_raw", self._on_imu, **sensor_qos_kwargs())
+        self.sub_imu = self.create_subscription(Imu, "imu/data_raw", self._on_imu,
+                                                **sensor_qos_kwargs(INPUT_QUEUE_DEPTH))
         self.sub_mag = None
         if npar.use_mag:
-            self.sub_mag = self.create_subscription(MagneticField, "imu/mag", self._on_mag, **sensor_qos_kwargs())
+            self.sub_mag = self.create_subscription(MagneticField, "imu/mag", self._on_mag,
+                                                    **sensor_qos_kwargs(INPUT_QUEUE_DEPTH))
         self.pub_tf = None
         if npar.publish_tf:
             if TFMessage is None:
@@ -109,18 +121,22 @@ class FusionNode(Node):
         kw = {k: v for k, v in cfg.values().items()}
         changed = kw != self.filter.config.values()
         self.filter.set_params(**kw)
+        self._npar = npar
+        self._q_cov = np.array(cov_diag(npar.orientation_stddev))
         if changed:
             self.get_logger().info(f"parameters applied ({npar.algorithm})")
 
     # ---- callbacks -----------------------------------------------------------------------------------
     def _on_mag(self, msg: MagneticField) -> None:
-        m = mag_to_array(msg)
-        if not np.all(np.isfinite(m)) or not np.linalg.norm(m) > 0.0:
+        f = msg.magnetic_field
+        mx, my, mz = f.x, f.y, f.z
+        if not (math.isfinite(mx) and math.isfinite(my) and math.isfinite(mz)) or not mx * mx + my * my + mz * mz > 0.0:
             self.counts["mag_skipped"] += 1
             self._last_skip_wall = time.monotonic()
             return
         self.counts["mag_received"] += 1
-        self._mag = m
+        self._mag_xyz = (mx, my, mz)
+        self._mag = np.array(self._mag_xyz)
         self._mag_t = stamp_to_sec(msg.header.stamp)
 
     def _skip(self, reason: str) -> None:
@@ -137,49 +153,68 @@ class FusionNode(Node):
         self.get_logger().warning(f"filter reset: {why} (reset #{self.counts['resets']})")
 
     def _on_imu(self, msg: Imu) -> None:
+        # hot path (up to kHz rates): plain floats and reused/borrowed messages, no numpy temporaries
         now = time.monotonic()
-        self.counts["received"] += 1
+        counts = self.counts
+        counts["received"] += 1
         self._last_rx = now
         self._rx_times.append(now)
-        t, gyr, acc, _ = imu_to_arrays(msg)
-        if not (np.all(np.isfinite(gyr)) and np.all(np.isfinite(acc)) and math.isfinite(t)):
+        header = msg.header
+        t = stamp_to_sec(header.stamp)
+        w = msg.angular_velocity
+        a = msg.linear_acceleration
+        gx, gy, gz, ax, ay, az = w.x, w.y, w.z, a.x, a.y, a.z
+        isfinite = math.isfinite
+        if not (isfinite(gx) and isfinite(gy) and isfinite(gz) and isfinite(ax) and isfinite(ay) and isfinite(az)
+                and isfinite(t)):
             self._skip("nonfinite")
             return
-        if not np.linalg.norm(acc) > 0.0:
+        if not ax * ax + ay * ay + az * az > 0.0:  # the squared norm is > 0 exactly when the norm is
             self._skip("zero_norm")
             return
-        npar: NodeParams = self.params.get(NodeParams)
-        if self._last_t is not None:
-            if t < self._last_t:
-                self._reset(f"stamp went backwards by {self._last_t - t:.6f} s", "resets_backwards")
-                self._last_t = None
-            elif npar.max_gap > 0.0 and t - self._last_t > npar.max_gap:
-                self._reset(f"stamp gap of {t - self._last_t:.3f} s > max_gap {npar.max_gap:g} s", "resets_gap")
-                self._last_t = None
-        if self._last_t is None:
-            dt = npar.constant_dt if npar.constant_dt > 0.0 else 0.0
+        npar = self._npar
+        last_t = self._last_t
+        if last_t is not None:
+            if t < last_t:
+                self._reset(f"stamp went backwards by {last_t - t:.6f} s", "resets_backwards")
+                last_t = None
+            elif npar.max_gap > 0.0 and t - last_t > npar.max_gap:
+                self._reset(f"stamp gap of {t - last_t:.3f} s > max_gap {npar.max_gap:g} s", "resets_gap")
+                last_t = None
+        if npar.constant_dt > 0.0:
+            dt = npar.constant_dt
         else:
-            dt = npar.constant_dt if npar.constant_dt > 0.0 else t - self._last_t
+            dt = 0.0 if last_t is None else t - last_t
         self._last_t = t
-        mag = None
-        if npar.use_mag and self._mag is not None:
+        use_mag = False
+        mx = my = mz = 0.0
+        if npar.use_mag and self._mag_t is not None:
             if npar.mag_timeout <= 0.0 or abs(t - self._mag_t) <= npar.mag_timeout:
-                mag = self._mag
-        status = self.filter.update(gyr, acc, mag, dt)
-        q = self.filter.q
-        if status == "skipped" or not np.all(np.isfinite(q)):
+                use_mag = True
+                mx, my, mz = self._mag_xyz
+        status = self.filter.update_scalar(gx, gy, gz, ax, ay, az, mx, my, mz, use_mag, dt)
+        q = self.filter.orientation()
+        qw, qx, qy, qz = q
+        if status == "skipped" or not (isfinite(qw) and isfinite(qx) and isfinite(qy) and isfinite(qz)
+                                       and qw * qw + qx * qx + qy * qy + qz * qz > 0.0):
             self._skip("nonfinite")
             self.filter.reset(recalibrate=False)
             return
-        out = make_imu(msg.header.stamp, msg.header.frame_id, gyr, acc, q,
-                       gyr_cov=msg.angular_velocity_covariance, acc_cov=msg.linear_acceleration_covariance,
-                       q_cov=cov_diag(npar.orientation_stddev))
-        self.pub_imu.publish(out)
-        self.pub_rpy.publish(make_vector3_stamped(msg.header.stamp, msg.header.frame_id, self.filter.rpy))
+        # imu/data = the input message with the orientation filled in (the received message is ours; publish()
+        # serialises it synchronously)
+        o = msg.orientation
+        o.x, o.y, o.z, o.w = qx, qy, qz, qw
+        msg.orientation_covariance = self._q_cov
+        self.pub_imu.publish(msg)
+        r = self._rpy_msg
+        r.header = header
+        v = r.vector
+        v.x, v.y, v.z = quat_to_rpy_scalar(qw, qx, qy, qz)
+        self.pub_rpy.publish(r)
         if self.pub_tf is not None:
-            self.pub_tf.publish(TFMessage(transforms=[self.transform(msg.header.stamp, msg.header.frame_id, q)]))
-        self.counts["published"] += 1
-        if self.counts["skipped"] and now - self._last_skip_wall < 0.05:
+            self.pub_tf.publish(TFMessage(transforms=[self.transform(header.stamp, header.frame_id, np.array(q))]))
+        counts["published"] += 1
+        if counts["skipped"] and now - self._last_skip_wall < 0.05:
             self.diag.check_level_change()
 
     def transform(self, stamp, child_frame: str, q) -> TransformStamped:

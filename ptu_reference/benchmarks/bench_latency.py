@@ -1,50 +1,156 @@
 #!/usr/bin/env python3
 """Node latency benchmark: FusionNode in its own process, fed imu/data_raw at a fixed rate.
 
-For each input rate: latency = arrival time of imu/data at a subscriber (system clock) minus the stamp of the
-input message (system clock at publish), matched by stamp; p50/p99/max over >= 30 s; the node's CPU % from
-/proc/<pid>/stat over the same window; dropped = inputs without an output.
+Three processes, so that the measuring side is not the bottleneck and shares no GIL with the node:
+
+* the **node**, started as deployed: ``python -m nmni_fusion.node`` (``imu_driver.node_main.run_node``, rclpy's
+  ``EventsExecutor``, the same executor as the bringup); ``--executor single`` runs it instead under
+  ``benchmarks/run_node.py`` (rclpy ``SingleThreadedExecutor``) for comparison;
+* a **publisher** process (this script with ``--publisher``): pre-serialised ``sensor_msgs/Imu`` CDR buffers
+  (a 12.6 s gyro/accel pattern with noise) in which only the stamp (system clock at publish) is patched, sent
+  at the fixed rate by absolute-time sleeps (no busy wait: it would steal a core from the node);
+* this **subscriber** process: a raw (serialised) ``imu/data`` subscription under ``EventsExecutor``; the stamp
+  is read straight from the CDR bytes (no deserialisation).
+
+For each input rate: latency = arrival time of imu/data at the subscriber (system clock) minus the stamp of the
+input, matched by stamp; p50/p99/max over the window (after a warm-up); the node's CPU % from /proc/<pid>/stat
+over the same window (all its threads: Python callback + DDS); dropped = inputs without an output; the node's
+/diagnostics ``received`` counter tells whether a loss happened at the node's input queue.
 
     .venv/bin/python ptu_reference/benchmarks/bench_latency.py --rates 1000,119 --seconds 30
 """
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import os
+import struct
+import subprocess
 import sys
-import threading
+import tempfile
 import time
 
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from _common import cpu_seconds, percentile, start_node, stop_node, wait_matched  # noqa: E402
+from _common import RUN_NODE, cpu_seconds, percentile, stop_node, wait_matched  # noqa: E402
+
+STAMP_OFFSET = 4   # CDR: 4-byte encapsulation header, then header.stamp.sec (int32), header.stamp.nanosec (uint32)
+PATTERN_S = 4.0 * math.pi  # period of the gyro pattern wz = 0.5 sin(0.5 t)
 
 
-def run_rate(rate: float, seconds: float, warmup: float, target: str, params: list[str]) -> dict:
+# ---- publisher process ---------------------------------------------------------------------------------------
+def _pattern(rate: float) -> list[bytearray]:
+    """One period of serialised inputs: wz = 0.5 sin(0.5 t) rad/s plus noise; stamps patched at send time."""
+    from rclpy.serialization import serialize_message
+
+    from imu_driver.common.msg_conv import make_imu, ns_to_stamp
+
+    rng = np.random.default_rng(0)
+    n = max(1, int(round(PATTERN_S * rate)))
+    out = []
+    for i in range(n):
+        el = i / rate
+        msg = make_imu(ns_to_stamp(0), "imu_link", [0.01 * rng.normal(), 0.01 * rng.normal(), 0.5 * math.sin(0.5 * el)],
+                       [0.05 * rng.normal(), 0.05 * rng.normal(), 9.81])
+        out.append(bytearray(serialize_message(msg)))
+    return out
+
+
+def publisher_main(rate: float, seconds: float, warmup: float, node_pid: int, out_path: str) -> int:
     import rclpy
-    from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import qos_profile_sensor_data
     from sensor_msgs.msg import Imu
 
-    from imu_driver.common.msg_conv import make_imu, ns_to_stamp, stamp_to_ns
+    bufs = _pattern(rate)
+    rclpy.init()
+    node = rclpy.create_node("latency_bench_pub")
+    pub = node.create_publisher(Imu, "imu/data_raw", qos_profile_sensor_data)
+    end = time.monotonic() + 30.0
+    while pub.get_subscription_count() == 0 and time.monotonic() < end:
+        time.sleep(0.05)
+    time.sleep(0.5)  # let the discovery settle on both sides
+    period = 1.0 / rate
+    n_warm = int(round(warmup * rate))
+    n_total = n_warm + int(round(seconds * rate))
+    sent = np.zeros(n_total - n_warm, dtype=np.int64)
+    pack = struct.pack_into
+    late = 0
+    t0 = time.monotonic() + 0.01
+    cpu0 = None
+    for i in range(n_total):
+        target = t0 + i * period
+        d = target - time.monotonic()
+        if d > 0.0:
+            time.sleep(d)
+        elif d < -period:
+            late += 1
+        if i == n_warm:
+            cpu0 = (cpu_seconds(node_pid), os.times(), time.monotonic())
+        b = bufs[i % len(bufs)]
+        ns = time.time_ns()
+        pack("<iI", b, STAMP_OFFSET, ns // 1_000_000_000, ns % 1_000_000_000)
+        pub.publish(bytes(b))
+        if i >= n_warm:
+            sent[i - n_warm] = ns
+    cpu1 = (cpu_seconds(node_pid), os.times(), time.monotonic())
+    np.save(out_path + ".npy", sent)
+    with open(out_path + ".json", "w") as f:
+        json.dump({"node_cpu": cpu1[0] - cpu0[0], "wall": cpu1[2] - cpu0[2], "sent_all": n_total,
+                   "pub_cpu": (cpu1[1].user + cpu1[1].system) - (cpu0[1].user + cpu0[1].system), "late": late}, f)
+    node.destroy_node()
+    rclpy.shutdown()
+    return 0
 
-    proc = start_node(target, "fusion", params)
+
+# ---- node + subscriber -----------------------------------------------------------------------------------------
+def start_node(target: str, name: str, params: list[str], executor: str, profile: str | None = None):
+    prof = ["-m", "cProfile", "-o", profile] if profile else []
+    if executor == "events":
+        mod, cls = target.split(":")
+        if cls != "FusionNode" or mod != "nmni_fusion.node":
+            raise SystemExit("bench_latency: error: --executor events runs `python -m nmni_fusion.node`; "
+                             "use --executor single for another --node")
+        cmd = [sys.executable] + prof + ["-m", mod, "--ros-args", "-r", f"__node:={name}"]
+        for p in params:
+            cmd += ["-p", p.replace(":=", "=").replace("=", ":=", 1)]
+    else:
+        cmd = [sys.executable] + prof + [RUN_NODE, target, "--name", name]
+        for p in params:
+            cmd += ["-p", p]
+    return subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+
+
+def run_rate(rate: float, seconds: float, warmup: float, target: str, params: list[str], executor: str,
+             profile: str | None = None) -> dict:
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.experimental import EventsExecutor
+    from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+    from sensor_msgs.msg import Imu
+
+    from imu_driver.common.msg_conv import make_imu, ns_to_stamp
+
+    proc = start_node(target, "fusion", params, executor,
+                      f"{profile}.{rate:g}Hz.prof" if profile else None)
     ctx = rclpy.Context()
     rclpy.init(context=ctx)
     node = rclpy.create_node("latency_bench", context=ctx)
-    ex = SingleThreadedExecutor(context=ctx)
+    ex = EventsExecutor(context=ctx)
     ex.add_node(node)
-    pub = node.create_publisher(Imu, "imu/data_raw", qos_profile_sensor_data)
+    ready_pub = node.create_publisher(Imu, "imu/data_raw", qos_profile_sensor_data)
     arrivals: dict[int, int] = {}
+    unpack = struct.unpack_from
+    now_ns = time.time_ns
 
-    def on_out(msg):
-        arrivals[stamp_to_ns(msg.header.stamp)] = time.time_ns()
+    def on_out(data: bytes):
+        sec, nsec = unpack("<iI", data, STAMP_OFFSET)
+        arrivals[sec * 1_000_000_000 + nsec] = now_ns()
 
-    sub = node.create_subscription(Imu, "imu/data", on_out, qos_profile_sensor_data)
-    from diagnostic_msgs.msg import DiagnosticArray
-
+    # best effort like the node's sensor-data input, but deep enough that this side never drops
+    out_qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT)
+    sub = node.create_subscription(Imu, "imu/data", on_out, out_qos, raw=True)
     diag = {"n": 0, "received": None}
 
     def on_diag(msg):
@@ -63,97 +169,96 @@ def run_rate(rate: float, seconds: float, warmup: float, target: str, params: li
         while diag["n"] == n0 and time.monotonic() < end:
             ex.spin_once(timeout_sec=0.05)
         return diag["received"] if diag["n"] != n0 else None
+
+    pub_proc = None
+    tmp = tempfile.mkdtemp(prefix="bench_latency_")
+    out_path = os.path.join(tmp, "sent")
     try:
-        if not wait_matched(ex, pub, sub, 30.0):
+        if not wait_matched(ex, ready_pub, sub, 30.0):
             raise RuntimeError("fusion node did not come up: " + stop_node(proc))
         # first output = the node is ready (numba kernels loaded/compiled); bounded wait
         end = time.monotonic() + 180.0
         while not arrivals and time.monotonic() < end:
-            pub.publish(make_imu(ns_to_stamp(time.time_ns()), "imu_link", [0.0, 0.0, 0.0], [0.0, 0.0, 9.81]))
+            ready_pub.publish(make_imu(ns_to_stamp(time.time_ns()), "imu_link", [0.0, 0.0, 0.0], [0.0, 0.0, 9.81]))
             ex.spin_once(timeout_sec=0.1)
         if not arrivals:
             raise RuntimeError("fusion node gave no output within 180 s: " + stop_node(proc))
+        time.sleep(0.5)
+        for _ in range(100):
+            ex.spin_once(timeout_sec=0.0)
         arrivals.clear()
         rx0 = fresh_diag()
-        sent: list[int] = []
-        state = {"measure_from": None, "cpu0": None, "stop": False}
-        period = 1.0 / rate
-        total = warmup + seconds
-
-        def publisher():
-            t0 = time.perf_counter()
-            i = 0
-            rng = np.random.default_rng(0)
-            while not state["stop"]:
-                target_t = t0 + i * period
-                now = time.perf_counter()
-                if now < target_t:
-                    time.sleep(max(0.0, target_t - now - 0.0002))
-                    while time.perf_counter() < target_t:
-                        pass
-                el = i * period
-                if el >= total:
-                    break
-                wz = 0.5 * math.sin(0.5 * el)
-                ns = time.time_ns()
-                msg = make_imu(ns_to_stamp(ns), "imu_link", [0.01 * rng.normal(), 0.01 * rng.normal(), wz],
-                               [0.05 * rng.normal(), 0.05 * rng.normal(), 9.81])
-                if el >= warmup:
-                    if state["measure_from"] is None:
-                        state["measure_from"] = ns
-                        state["cpu0"] = (cpu_seconds(proc.pid), time.monotonic())
-                    sent.append(ns)
-                pub.publish(msg)
-                i += 1
-                state["all"] = i
-            state["cpu1"] = (cpu_seconds(proc.pid), time.monotonic())
-            state["stop"] = True
-
-        th = threading.Thread(target=publisher, daemon=True)
-        th.start()
-        while not state["stop"]:
+        me0 = os.times()
+        pub_proc = subprocess.Popen([sys.executable, os.path.abspath(__file__), "--publisher", str(rate),
+                                     str(seconds), str(warmup), str(proc.pid), out_path])
+        while pub_proc.poll() is None:
             ex.spin_once(timeout_sec=0.01)
         end = time.monotonic() + 1.0  # drain
         while time.monotonic() < end:
             ex.spin_once(timeout_sec=0.01)
-        th.join(5)
+        me1 = os.times()
+        if pub_proc.returncode != 0:
+            raise RuntimeError(f"publisher process failed (exit {pub_proc.returncode})")
         rx1 = fresh_diag()
+        sent = np.load(out_path + ".npy")
+        with open(out_path + ".json") as f:
+            info = json.load(f)
         node_rx = (rx1 - rx0) if (rx0 is not None and rx1 is not None) else None
-        lat = [(arrivals[s] - s) * 1e-6 for s in sent if s in arrivals]
-        c0, w0 = state["cpu0"]
-        c1, w1 = state["cpu1"]
-        return {"rate": rate, "sent": len(sent), "received": len(lat), "dropped": len(sent) - len(lat),
-                "node_rx": node_rx, "sent_all": state.get("all", 0),
+        lat = [(arrivals[s] - s) * 1e-6 for s in sent.tolist() if s in arrivals]
+        return {"rate": rate, "sent": int(sent.size), "received": len(lat), "dropped": int(sent.size) - len(lat),
+                "node_rx": node_rx, "sent_all": info["sent_all"], "late": info["late"],
                 "p50_ms": percentile(lat, 50), "p99_ms": percentile(lat, 99),
-                "max_ms": float(max(lat)) if lat else float("nan"), "cpu_pct": 100.0 * (c1 - c0) / (w1 - w0),
-                "seconds": seconds}
+                "max_ms": float(max(lat)) if lat else float("nan"),
+                "cpu_pct": 100.0 * info["node_cpu"] / info["wall"],
+                "cpu_us_per_msg": 1e6 * info["node_cpu"] / max(1, int(sent.size)),
+                "pub_cpu_pct": 100.0 * info["pub_cpu"] / info["wall"],
+                "sub_cpu_pct": 100.0 * ((me1.user + me1.system) - (me0.user + me0.system)) / (me1.elapsed - me0.elapsed),
+                "seconds": seconds, "load": os.getloadavg()[0]}
     finally:
+        if pub_proc is not None and pub_proc.poll() is None:
+            pub_proc.kill()
+            pub_proc.wait(5)
         node.destroy_node()
         rclpy.shutdown(context=ctx)
         stop_node(proc)
+        for suffix in (".npy", ".json"):
+            if os.path.exists(out_path + suffix):
+                os.remove(out_path + suffix)
+        os.rmdir(tmp)
 
 
 def main(argv=None):
+    argv = sys.argv[1:] if argv is None else argv
+    if argv[:1] == ["--publisher"]:
+        rate, seconds, warmup, pid, path = argv[1:6]
+        return publisher_main(float(rate), float(seconds), float(warmup), int(pid), path)
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rates", default="1000,119")
     ap.add_argument("--seconds", type=float, default=30.0)
     ap.add_argument("--warmup", type=float, default=3.0)
     ap.add_argument("--node", default="nmni_fusion.node:FusionNode")
+    ap.add_argument("--executor", choices=("events", "single"), default="events",
+                    help="events = the deployed main (python -m nmni_fusion.node, EventsExecutor); "
+                         "single = benchmarks/run_node.py (SingleThreadedExecutor)")
     ap.add_argument("-p", action="append", default=[], help="node parameter k=v (repeatable)")
+    ap.add_argument("--profile", metavar="PREFIX", help="run the node under cProfile, writing PREFIX.<rate>Hz.prof "
+                    "(adds overhead: for finding hot spots, not for the figures)")
     a = ap.parse_args(argv)
-    rows = [run_rate(float(r), a.seconds, a.warmup, a.node, a.p) for r in a.rates.split(",")]
-    print(f"Node latency ({a.node} {' '.join(a.p)}), stamp -> arrival at a subscriber, {a.seconds:.0f} s per rate, "
-          f"{os.cpu_count()} CPU(s)\n")
+    rows = [run_rate(float(r), a.seconds, a.warmup, a.node, a.p, a.executor, a.profile) for r in a.rates.split(",")]
+    print(f"Node latency ({a.node} {' '.join(a.p)}, {a.executor} executor), stamp -> arrival at a subscriber, "
+          f"{a.seconds:.0f} s per rate, {os.cpu_count()} CPU(s)\n")
     print("| input rate [Hz] | sent | dropped at subscriber | lost at node input | p50 [ms] | p99 [ms] | max [ms] "
-          "| node CPU [%] |")
-    print("|---:|---:|---:|---:|---:|---:|---:|---:|")
+          "| node CPU [%] | node CPU per input [µs] | publisher / subscriber CPU [%] | load avg |")
+    print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for r in rows:
         din = "?" if r["node_rx"] is None else f"{100.0 * (r['sent_all'] - r['node_rx']) / r['sent_all']:.1f} %"
         print(f"| {r['rate']:g} | {r['sent']} | {r['dropped']} | {din} | {r['p50_ms']:.3f} | {r['p99_ms']:.3f} | "
-              f"{r['max_ms']:.3f} | {r['cpu_pct']:.1f} |")
+              f"{r['max_ms']:.3f} | {r['cpu_pct']:.1f} | {r['cpu_us_per_msg']:.0f} | "
+              f"{r['pub_cpu_pct']:.1f} / {r['sub_cpu_pct']:.1f} | {r['load']:.1f} |")
     print("\nDropped = inputs without an output at the subscriber; 'lost at node input' = share of all published inputs "
-          "(warm-up included) that the node's /diagnostics 'received' counter never saw. QoS: sensor data (best effort) "
-          "both ways.")
+          "(warm-up included) that the node's /diagnostics 'received' counter never saw. QoS: sensor data (best effort, "
+          "depth 5) at the publisher, the node's own input QoS; the subscriber is best effort with depth 1000. Node CPU = "
+          "all threads of the node process over the measured window, per input = node CPU time / inputs sent.")
     return 0
 
 
