@@ -20,12 +20,14 @@ API summary::
 * With ``canonical=True`` the output is byte-for-byte deterministic for the same messages (no wall-clock
   time in the file; CDR padding zeroed by re-encoding through the rosbags typestore).
 * ``read_arrays`` converts the suite's message types to numpy (see :func:`message_to_arrays`); this is the
-  offline replay mode: feed the arrays straight into the pure cores, without DDS.
+  offline replay mode: feed the arrays straight into the pure cores, without DDS.  The fixed-layout types
+  (:data:`FIXED_LAYOUTS`: Imu, MagneticField, Temperature, QuaternionStamped, Vector3Stamped, Clock) are decoded
+  in bulk by :func:`decode_fixed` (numpy over the concatenated CDR payloads, ~24x faster than rclpy per
+  message); :func:`encode_fixed` is the inverse.  Other types and odd messages go through rclpy.
 """
 from __future__ import annotations
 
 import importlib
-import io
 import os
 import struct
 import time

@@ -15,7 +15,6 @@ and print each as a multiple of real time.
 from __future__ import annotations
 
 import argparse
-import math
 import os
 import shutil
 import sys
