@@ -55,6 +55,7 @@ class FilterConfig:
         fp[K.P_JOINT] = 1.0 if imp.joint_gating else 0.0
         fp[K.P_ACC_TAU] = imp.acc_lowpass_tau
         fp[K.P_MAG_K] = 1.0 / imp.mag_tau if imp.mag_tau > 0 else 0.0
+        K.pack_improved(fp, imp)
         self.fp = fp
         self.code = K.ALGO_CODES[algorithm]
         self.world_frame = common.world_frame

@@ -31,10 +31,20 @@ P_W = 5           # threshold window n (= W)
 P_ARS = 6         # ARS in rad/s
 P_IMPROVED = 7    # 1 = improved variant
 P_REST_TAU = 8    # improved: rest bias re-estimation time constant (s), 0 = off
+P_MBIAS_TAU = 9   # improved: in-motion bias estimation from the tilt correction, time constant (s), 0 = off
 P_JOINT = 11      # improved: 1 = gate the three axes jointly (any axis moving -> all pass)
 P_ACC_TAU = 12    # improved: time constant of the world-frame accelerometer low-pass (s), 0 = off
 P_MAG_K = 13      # improved: heading-only magnetometer correction rate (1/s)
+P_ACC_ORDER = 14  # improved: order of the strapdown-frame acc low-pass (1 = first order, 2 = Butterworth)
+P_MBIAS_MAX = 15  # improved: bound of the in-motion bias correction per axis (rad/s)
 FP_SIZE = 16
+
+def pack_improved(fp, imp) -> None:
+    """Write the in-motion-bias / rest-low-pass / rejection fields of an ``ImprovedParams`` into ``fp``."""
+    fp[P_MBIAS_TAU] = imp.motion_bias_tau
+    fp[P_MBIAS_MAX] = math.radians(imp.motion_bias_max)
+    fp[P_ACC_ORDER] = imp.acc_lowpass_order
+
 
 # ---- filter state --------------------------------------------------------------------------------------
 S_Q = 0           # 0..3 quaternion
@@ -49,7 +59,10 @@ S_INIT = 28       # 1 once initialised
 S_ALP = 29        # 29..31 improved: low-passed accelerometer direction in the gyro-strapdown frame I
 S_QG = 32         # 32..35 improved: gyro-only strapdown orientation q_g (sensor -> I)
 S_D = 36          # 36..39 improved: correction δ (I -> ENU); q = δ ⊗ q_g
-STATE_SIZE = 40
+S_MB = 40         # 40..42 improved: in-motion bias estimate (subtracted from the gated rate while moving)
+S_BW = 44         # 44..49 improved: 2nd-order Butterworth low-pass state (s0, s1) per axis
+S_BWC = 50        # 50..53 improved: Butterworth coefficients cache (dt, b0, a1, a2)
+STATE_SIZE = 56
 
 # ---- NMNI state ----------------------------------------------------------------------------------------
 NM_COUNT = 0      # samples seen since (re)calibration start
@@ -240,6 +253,7 @@ def _init(st, ax, ay, az, mx, my, mz, use_mag, acc_norm):
         st[S_QG + k] = st[k]
         st[S_D + k] = 0.0
     st[S_D] = 1.0
+    st[S_BWC] = 0.0
     st[S_INIT] = 1.0
 
 
@@ -448,29 +462,111 @@ def _rotate(st, o, vx, vy, vz):
 
 
 @njit(cache=True, inline="always")
-def _improved(st, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc, use_mag, g1, g2, k, kmag, dt):
+def _butter(st, ex, ey, ez, tau, dt):
+    """2nd-order Butterworth low-pass (cut-off √2/(2π τ), as VQF's tauAcc) of the strapdown-frame specific
+    force, direct form II transposed; coefficients cached for the last Δt; state initialised at steady state
+    on the first call (S_BWC[0] = 0 marks "not yet")."""
+    if st[S_BWC] != dt:
+        fc = math.sqrt(2.0) / (2.0 * math.pi * tau)
+        c = math.tan(math.pi * fc * dt)
+        d = c * c + math.sqrt(2.0) * c + 1.0
+        b0 = c * c / d
+        a1 = 2.0 * (c * c - 1.0) / d
+        a2 = (1.0 - math.sqrt(2.0) * c + c * c) / d
+        if st[S_BWC] == 0.0:
+            for j in range(3):
+                x0 = st[S_ALP + j]
+                st[S_BW + 2 * j] = x0 - b0 * x0
+                st[S_BW + 2 * j + 1] = b0 * x0 - a2 * x0
+        st[S_BWC] = dt
+        st[S_BWC + 1] = b0
+        st[S_BWC + 2] = a1
+        st[S_BWC + 3] = a2
+    b0 = st[S_BWC + 1]
+    a1 = st[S_BWC + 2]
+    a2 = st[S_BWC + 3]
+    for j in range(3):
+        x = ex if j == 0 else (ey if j == 1 else ez)
+        y = b0 * x + st[S_BW + 2 * j]
+        st[S_BW + 2 * j] = 2.0 * b0 * x - a1 * y + st[S_BW + 2 * j + 1]
+        st[S_BW + 2 * j + 1] = b0 * x - a2 * y
+        st[S_ALP + j] = y
+    return st[S_ALP], st[S_ALP + 1], st[S_ALP + 2]
+
+
+@njit(cache=True, inline="always")
+def _improved(st, nm, fp, still, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc, use_mag, dt):
     """Improved structure: q = δ ⊗ q_g.  q_g integrates the (NMNI-gated) gyro only; the raw specific force
-    is rotated into the strapdown frame I by q_g and low-passed there (coefficient k; linear accelerations
-    average out, no lag under rotation); δ is corrected by the same Madgwick / Mahony step (zero rate)
-    towards the low-passed direction.  9D: the magnetometer corrects heading only (rotation of δ about the
-    world vertical at rate kmag·ψ, ψ = heading error of the horizontal field), so magnetic disturbances
-    never tilt the estimate."""
+    is rotated into the strapdown frame I by q_g and low-passed there (time constant P_ACC_TAU, or
+    P_REST_ACC_TAU while all axes are stationary; optionally skipping samples whose |a| is far from the
+    low-passed magnitude); δ is corrected by the same Madgwick / Mahony step (zero rate) towards the
+    low-passed direction.  In-motion bias estimation (P_MBIAS_TAU): the correction rate of δ, ω_δ (frame I),
+    is what a residual gyro bias b would cause (ω_δ = −R(q_g) b), so b ← b − R(q_g)ᵀ ω_δ Δt/τ is learnt and
+    subtracted from the gated rate while moving (NMNI's rest gating keeps its own bias).  9D: the magnetometer corrects heading only (rotation of δ about the world
+    vertical at rate kmag·ψ, ψ = heading error of the horizontal field), so magnetic disturbances never
+    tilt the estimate."""
+    g1 = fp[P_GAIN]
+    g2 = fp[P_GAIN2]
+    if nm[NM_COUNT] < fp[P_N] + fp[P_W]:
+        # (re)calibrating: the NMNI bias is being (re)learnt, no in-motion correction is in it
+        st[S_MB] = 0.0
+        st[S_MB + 1] = 0.0
+        st[S_MB + 2] = 0.0
+    tau = fp[P_ACC_TAU]
+    k = dt / (tau + dt)
+    kmag = fp[P_MAG_K]
+    if not still and fp[P_MBIAS_TAU] > 0.0:
+        # moving: remove the in-motion bias estimate too (at rest NMNI already outputs zero rate)
+        gx -= st[S_MB]
+        gy -= st[S_MB + 1]
+        gz -= st[S_MB + 2]
     _integrate(st, S_QG, gx, gy, gz, dt)
     if use_acc:
         ex, ey, ez = _rotate(st, S_QG, ax, ay, az)
-        lx = st[S_ALP] + k * (ex - st[S_ALP])
-        ly = st[S_ALP + 1] + k * (ey - st[S_ALP + 1])
-        lz = st[S_ALP + 2] + k * (ez - st[S_ALP + 2])
+        if fp[P_ACC_ORDER] > 1.5:
+            lx, ly, lz = _butter(st, ex, ey, ez, tau, dt)
+        else:
+            lx = st[S_ALP] + k * (ex - st[S_ALP])
+            ly = st[S_ALP + 1] + k * (ey - st[S_ALP + 1])
+            lz = st[S_ALP + 2] + k * (ez - st[S_ALP + 2])
         st[S_ALP] = lx
         st[S_ALP + 1] = ly
         st[S_ALP + 2] = lz
         n = lx * lx + ly * ly + lz * lz
         if n > 0.0:
             n = 1.0 / math.sqrt(n)
+            d0, d1, d2, d3 = st[S_D], st[S_D + 1], st[S_D + 2], st[S_D + 3]
             if algo == A_MADGWICK:
                 _madgwick(st, S_D, 0.0, 0.0, 0.0, lx * n, ly * n, lz * n, 0.0, 0.0, 0.0, True, False, g1, dt)
             else:
                 _mahony(st, S_D, 0.0, 0.0, 0.0, lx * n, ly * n, lz * n, 0.0, 0.0, 0.0, True, False, g1, g2, dt)
+            if fp[P_MBIAS_TAU] > 0.0 and not still and dt > 0.0 \
+                    and nm[NM_COUNT] >= fp[P_N] + fp[P_W]:
+                # r = δ_old* ⊗ δ_new: the correction rotation of δ in frame I; ω_δ ≈ 2 r_vec / Δt
+                e0, e1, e2, e3 = st[S_D], st[S_D + 1], st[S_D + 2], st[S_D + 3]
+                r1 = d0 * e1 - d1 * e0 - d2 * e3 + d3 * e2
+                r2 = d0 * e2 + d1 * e3 - d2 * e0 - d3 * e1
+                r3 = d0 * e3 - d1 * e2 + d2 * e1 - d3 * e0
+                # residual bias in the sensor frame b = −R(q_g)ᵀ ω_δ; integrate with gain 1/τ
+                w = st[S_QG]
+                x = -st[S_QG + 1]
+                y = -st[S_QG + 2]
+                z = -st[S_QG + 3]
+                ww = w * w
+                xx = x * x
+                yy = y * y
+                zz = z * z
+                bx = (ww + xx - yy - zz) * r1 + 2.0 * (x * y - w * z) * r2 + 2.0 * (x * z + w * y) * r3
+                by = 2.0 * (x * y + w * z) * r1 + (ww - xx + yy - zz) * r2 + 2.0 * (y * z - w * x) * r3
+                bz = 2.0 * (x * z - w * y) * r1 + 2.0 * (y * z + w * x) * r2 + (ww - xx - yy + zz) * r3
+                c = -2.0 / fp[P_MBIAS_TAU]
+                bmax = fp[P_MBIAS_MAX]
+                for j in range(3):
+                    bj = bx if j == 0 else (by if j == 1 else bz)
+                    v = st[S_MB + j] + c * bj
+                    if bmax > 0.0:
+                        v = min(max(v, -bmax), bmax)
+                    st[S_MB + j] = v
         if use_mag and kmag > 0.0:
             # field in the world frame through the full estimate: m_E = R(δ) R(q_g) m
             ix, iy, iz = _rotate(st, S_QG, mx, my, mz)
@@ -542,9 +638,8 @@ def step(st, nm, buf, fp, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_mag, dt)
     if fp[P_IMPROVED] > 0.5:
         if fp[P_ACC_TAU] > 0.0 and algo <= A_MAHONY:
             # the low-pass averages the raw specific force (linear accelerations average out), not directions
-            _improved(st, algo, gx, gy, gz, ax * na2 * na, ay * na2 * na, az * na2 * na, mx, my, mz, use_acc,
-                      use_mag, fp[P_GAIN], fp[P_GAIN2], dt / (fp[P_ACC_TAU] + dt),
-                      fp[P_MAG_K], dt)
+            _improved(st, nm, fp, still, algo, gx, gy, gz, ax * na2 * na, ay * na2 * na, az * na2 * na, mx,
+                      my, mz, use_acc, use_mag, dt)
             return OK if use_acc else GYRO_ONLY
     if algo == A_MADGWICK:
         _madgwick(st, 0, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc, use_mag, fp[P_GAIN], dt)

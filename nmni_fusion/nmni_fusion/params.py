@@ -80,6 +80,14 @@ class ImprovedParams(ParamSpec):
     rest_bias_tau: float = param(0.0, "improved: time constant of a gyro-bias re-estimation while all three "
                                       "axes are stationary (0 = off; off by default: slightly worse on BROAD)",
                                  unit="s", min=0.0, max=1e6)
+    motion_bias_tau: float = param(150.0, "improved (Madgwick/Mahony): time constant of the in-motion gyro-bias "
+                                          "estimation from the tilt-correction rate (0 = off)", unit="s",
+                                   min=0.0, max=1e6)
+    motion_bias_max: float = param(2.0, "improved: bound of the in-motion bias correction per axis",
+                                   unit="deg/s", min=0.0, max=100.0)
+    acc_lowpass_order: int = param(2, "improved (Madgwick/Mahony): order of the strapdown-frame acc low-pass: "
+                                      "1 = first order (τ = acc_lowpass_tau), 2 = Butterworth with cut-off "
+                                      "√2/(2π·acc_lowpass_tau) as VQF's tauAcc", choices=(1, 2))
 
 
 @dataclass(frozen=True)
