@@ -467,7 +467,8 @@ def decode_fixed(msgtype, msgs, *, strict: bool = False) -> dict[str, np.ndarray
     spec = FIXED_LAYOUTS.get(name)
     if spec is None:
         return None
-    msgs = msgs if isinstance(msgs, list) else list(msgs)
+    if not isinstance(msgs, (list, _Packed)):
+        msgs = list(msgs)
     n = len(msgs)
     header = _has_header(spec)
     out: dict[str, np.ndarray] = {"ok": np.zeros(n, bool)}
@@ -478,11 +479,14 @@ def decode_fixed(msgtype, msgs, *, strict: bool = False) -> dict[str, np.ndarray
     out["nanosec"] = np.zeros(n, np.uint32)
     frames = {}
     if n:
-        lens = np.fromiter(map(len, msgs), np.int64, n)
-        buf = b"".join(msgs)
+        if isinstance(msgs, _Packed):
+            buf, lens, offs = msgs.buf, msgs.lens, msgs.offs
+        else:
+            lens = np.fromiter(map(len, msgs), np.int64, n)
+            buf = b"".join(msgs)
+            offs = np.zeros(n, np.int64)
+            np.cumsum(lens[:-1], out=offs[1:])
         u8 = np.frombuffer(buf, np.uint8)
-        offs = np.zeros(n, np.int64)
-        np.cumsum(lens[:-1], out=offs[1:])
         head = 16 if header else 4
         fit = lens >= head
         hd = np.zeros((n, head), np.uint8)
@@ -618,6 +622,169 @@ def message_to_arrays(msg) -> dict[str, Any] | None:
     return None
 
 
+class _Packed:
+    """Messages stored back to back in one buffer (``lens`` bytes each); indexable like a list of bytes."""
+
+    def __init__(self, buf: bytes, lens: np.ndarray):
+        self.buf = buf
+        self.lens = np.asarray(lens, dtype=np.int64)
+        self.offs = np.zeros(len(self.lens), np.int64)
+        if len(self.lens):
+            np.cumsum(self.lens[:-1], out=self.offs[1:])
+
+    def __len__(self) -> int:
+        return len(self.lens)
+
+    def __getitem__(self, i: int) -> bytes:
+        o = int(self.offs[i])
+        return self.buf[o: o + int(self.lens[i])]
+
+    def __iter__(self):
+        return (self[i] for i in range(len(self)))
+
+
+def _u64(u8: np.ndarray, pos: np.ndarray) -> np.ndarray:
+    return u8[pos[:, None] + np.arange(8)].copy().view("<u8")[:, 0].astype(np.int64)
+
+
+def _gather(u8: np.ndarray, start: np.ndarray, ln: np.ndarray) -> np.ndarray:
+    """The byte ranges ``[start, start + ln)`` of ``u8`` back to back (one copy; a strided view when the
+    ranges have one length and one spacing, as interleaved fixed-size topics do)."""
+    k = len(start)
+    if k and np.all(ln == ln[0]) and (k == 1 or np.all(np.diff(start) == start[1] - start[0])):
+        step = int(start[1] - start[0]) if k > 1 else int(ln[0])
+        if step >= ln[0] >= 0:
+            v = np.lib.stride_tricks.as_strided(u8[int(start[0]):], shape=(k, int(ln[0])), strides=(step, 1),
+                                                writeable=False)
+            return v.reshape(-1)
+    tot = int(ln.sum())
+    out_off = np.zeros(k, np.int64)
+    np.cumsum(ln[:-1], out=out_off[1:])
+    return u8[np.arange(tot, dtype=np.int64) + np.repeat(start - out_off, ln)]
+
+
+def _collect_indexed(path, topics) -> dict[str, tuple[str, np.ndarray, _Packed]] | None:
+    """Bulk read of a complete, indexed MCAP file without a Python step per message: every chunk's
+    MessageIndex records give the message offsets, checked to tile the chunk's records exactly (op, channel
+    and log time verified), and the payloads are gathered with numpy.  Returns ``{topic: (type, log_t_ns,
+    messages)}`` in file order per topic (what :func:`read_raw` gives), or None when the file is anything
+    else (truncated, unindexed or mixed chunks, channels defined after use...): the caller then uses
+    :func:`read_raw`."""
+    p = resolve_mcap(path)
+    data = p.read_bytes()
+    u8 = np.frombuffer(data, np.uint8)
+    want = None if topics is None else {_norm(t) for t in topics}
+    schemas: dict[int, str] = {}
+    channels: dict[int, tuple[str, str]] = {}
+    pieces: dict[int, list[tuple[np.ndarray, np.ndarray, np.ndarray]]] = {}
+    pos, end = 8, len(data)
+    footer = False
+    while pos + 9 <= end:
+        op, length = _REC(data, pos)
+        body, nxt = pos + 9, pos + 9 + length
+        if nxt > end:
+            return None
+        if op == 0x03:
+            (sid,) = struct.unpack_from("<H", data, body)
+            schemas[sid] = _string(data, body + 2)[0]
+        elif op == 0x04:
+            cid, sid = struct.unpack_from("<HH", data, body)
+            topic = _string(data, body + 4)[0]
+            if cid in channels and channels[cid][0] != topic:
+                return None
+            channels[cid] = (topic, schemas.get(sid, ""))
+        elif op == 0x05:
+            return None  # a message outside chunks: leave it to the generic reader
+        elif op == 0x06:
+            r = _chunk_records(data, body, nxt, partial=False)
+            if r is None or r[3]:
+                return None
+            cd, rs, re_, _ = r
+            cu8 = u8 if cd is data else np.frombuffer(cd, np.uint8)
+            # the MessageIndex records that follow the chunk
+            q = nxt
+            cids, logs, offs = [], [], []
+            while q + 9 <= end:
+                iop, ilen = _REC(data, q)
+                if iop != 0x07 or q + 9 + ilen > end:
+                    break
+                ib = q + 9
+                (icid,) = struct.unpack_from("<H", data, ib)
+                (nbytes,) = struct.unpack_from("<I", data, ib + 2)
+                if nbytes % 16 or ib + 6 + nbytes > q + 9 + ilen:
+                    return None
+                ent = np.frombuffer(data, "<u8", nbytes // 8, ib + 6).reshape(-1, 2).astype(np.int64)
+                cids.append(np.full(len(ent), icid, np.int64))
+                logs.append(ent[:, 0])
+                offs.append(ent[:, 1])
+                q = q + 9 + ilen
+            cid_a = np.concatenate(cids) if cids else np.zeros(0, np.int64)
+            log_a = np.concatenate(logs) if logs else np.zeros(0, np.int64)
+            off_a = np.concatenate(offs) if offs else np.zeros(0, np.int64)
+            order = np.argsort(off_a, kind="stable")
+            cid_a, log_a, at = cid_a[order], log_a[order], off_a[order] + rs
+            if len(at) and (at[0] < rs or at[-1] + 9 > re_ or np.any(cu8[at] != 0x05)):
+                return None
+            rl = _u64(cu8, at + 1) if len(at) else np.zeros(0, np.int64)
+            ends = at + 9 + rl
+            if np.any(rl < 22) or np.any(at[1:] < ends[:-1]) or (len(at) and ends[-1] > re_):
+                return None
+            # the gaps between indexed messages may only hold schema / channel records
+            prev = np.concatenate([[rs], ends])
+            nxt_start = np.concatenate([at, [re_]])
+            defined: dict[int, int] = {}
+            for g in np.flatnonzero(nxt_start != prev).tolist():
+                g0, g1 = int(prev[g]), int(nxt_start[g])
+                while g0 < g1:
+                    if g0 + 9 > g1:
+                        return None
+                    gop, glen = _REC(cd, g0)
+                    gb = g0 + 9
+                    if gb + glen > g1 or gop == 0x05:
+                        return None
+                    if gop == 0x03:
+                        (sid,) = struct.unpack_from("<H", cd, gb)
+                        schemas[sid] = _string(cd, gb + 2)[0]
+                    elif gop == 0x04:
+                        c4, sid = struct.unpack_from("<HH", cd, gb)
+                        topic = _string(cd, gb + 4)[0]
+                        if c4 in channels and channels[c4][0] != topic:
+                            return None
+                        channels[c4] = (topic, schemas.get(sid, ""))
+                        defined.setdefault(c4, g0)
+                    g0 = gb + glen
+            if len(at):
+                rc = cu8[at[:, None] + 9 + np.arange(2)].copy().view("<u2")[:, 0]
+                if np.any(rc != cid_a) or np.any(_u64(cu8, at + 15) != log_a):
+                    return None
+                uc, first = np.unique(cid_a, return_index=True)
+                for c in uc[np.argsort(first)].tolist():  # channels in order of first appearance
+                    if c not in channels or at[cid_a == c][0] < defined.get(c, -1):
+                        return None
+                    topic = channels[c][0]
+                    if want is not None and _norm(topic) not in want:
+                        continue
+                    m = cid_a == c
+                    start, ln = at[m] + 9 + 22, rl[m] - 22
+                    pieces.setdefault(c, []).append((log_a[m], ln, _gather(cu8, start, ln)))
+            pos = q
+            continue
+        elif op == 0x02:
+            footer = True
+            break
+        pos = nxt
+    if not footer:
+        return None
+    out: dict[str, tuple[str, np.ndarray, _Packed]] = {}
+    for c, parts in pieces.items():
+        topic, mtype = channels[c]
+        if topic in out:
+            return None  # two channels on one topic: generic reader
+        out[topic] = (mtype, np.concatenate([x[0] for x in parts]),
+                      _Packed(np.concatenate([x[2] for x in parts]).tobytes(), np.concatenate([x[1] for x in parts])))
+    return out
+
+
 def _suite_fields(mtype: str, d: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     """The :func:`message_to_arrays` keys from a :func:`decode_fixed` result."""
     out = {"t_ns": d["t_ns"]}
@@ -649,15 +816,9 @@ def read_arrays(path, topics: Iterable[str] | None = None, *, fast: bool = True
     The :data:`FIXED_LAYOUTS` types are decoded in bulk by :func:`decode_fixed` (numpy, no per-message
     deserialisation); other types, and any message of a fixed type that does not have the plain layout, go
     through rclpy one by one (``fast=False``: everything does — the reference path, same result)."""
-    per: dict[str, tuple[str, list[int], list[bytes]]] = {}
-    for topic, t_ns, mtype, data in read_raw(path, topics):
-        slot = per.get(topic)
-        if slot is None:
-            slot = per[topic] = (mtype, [], [])
-        elif slot[0] != mtype:
-            raise BagError(f"topic {topic} has several message types ({slot[0]}, {mtype})")
-        slot[1].append(t_ns)
-        slot[2].append(data)
+    per = _collect_indexed(path, topics) if fast else None
+    if per is None:
+        per = _collect_raw(path, topics)
     out: dict[str, dict[str, np.ndarray]] = {}
     for topic, (mtype, logs, datas) in per.items():
         key = topic if topic.startswith("/clock") else _norm(topic)
@@ -684,6 +845,19 @@ def read_arrays(path, topics: Iterable[str] | None = None, *, fast: bool = True
         o["t"] = o["t_ns"] * 1e-9
         out[key] = o
     return out
+
+
+def _collect_raw(path, topics) -> dict[str, tuple[str, list[int], list[bytes]]]:
+    per: dict[str, tuple[str, list[int], list[bytes]]] = {}
+    for topic, t_ns, mtype, data in read_raw(path, topics):
+        slot = per.get(topic)
+        if slot is None:
+            slot = per[topic] = (mtype, [], [])
+        elif slot[0] != mtype:
+            raise BagError(f"topic {topic} has several message types ({slot[0]}, {mtype})")
+        slot[1].append(t_ns)
+        slot[2].append(data)
+    return per
 
 
 def _stack_generic(logs: list[int], rows: list[dict | None]) -> dict[str, Any] | None:

@@ -259,3 +259,31 @@ def test_odd_messages_fall_back_to_rclpy(tmp_path):
             np.testing.assert_array_equal(v, slow[topic][k])
     np.testing.assert_array_equal(fast["/clock"]["t_ns"], 1_000_000_000 + np.arange(40))
     assert fast["imu/data_raw"]["gyr"][3].tolist() == _flat(imus[3].angular_velocity)
+
+
+def test_indexed_bulk_reader_equals_record_scan(tmp_path):
+    """read_arrays' bulk reader (MessageIndex offsets, numpy gather) sees exactly what read_raw sees, and
+    leaves anything unusual (a crash-truncated file) to read_raw."""
+    from imu_driver.bagio import _collect_indexed, _collect_raw
+    msgs = _messages(400)
+    paths = [_write(tmp_path / "plain", msgs, flush_period_s=0.0),    # one chunk per message
+             _write(tmp_path / "zstd", msgs, compress=True),
+             _write(tmp_path / "one", msgs, flush_period_s=None)]
+    paths += [ROOT / "bags" / b for b in ("static", "vibration") if (ROOT / "bags" / b).exists()]
+    for path in paths:
+        for topics in (None, ["imu/mag", "/ptu/orientation"]):
+            a, b = _collect_indexed(path, topics), _collect_raw(path, topics)
+            assert a is not None, path
+            assert list(a) == list(b)
+            for k in a:
+                assert a[k][0] == b[k][0]
+                np.testing.assert_array_equal(a[k][1], b[k][1])
+                assert list(a[k][2]) == b[k][2]
+    data = (tmp_path / "one" / "one.mcap").read_bytes()
+    (tmp_path / "cut.mcap").write_bytes(data[: len(data) // 2])
+    assert _collect_indexed(tmp_path / "cut.mcap", None) is None
+    fast, slow = read_arrays(tmp_path / "cut.mcap"), read_arrays(tmp_path / "cut.mcap", fast=False)
+    assert 0 < len(fast["imu/data_raw"]["t"]) < 400
+    for topic in slow:
+        for k, v in slow[topic].items():
+            np.testing.assert_array_equal(fast[topic][k], v)
