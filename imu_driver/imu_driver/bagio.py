@@ -23,7 +23,9 @@ API summary::
   offline replay mode: feed the arrays straight into the pure cores, without DDS.  The fixed-layout types
   (:data:`FIXED_LAYOUTS`: Imu, MagneticField, Temperature, QuaternionStamped, Vector3Stamped, Clock) are decoded
   in bulk by :func:`decode_fixed` (numpy over the concatenated CDR payloads, ~24x faster than rclpy per
-  message); :func:`encode_fixed` is the inverse.  Other types and odd messages go through rclpy.
+  message); :func:`encode_fixed` is the inverse.  Other types and odd messages go through rclpy.  A complete
+  indexed file is also read without a Python step per message (chunk MessageIndex offsets, verified, and a
+  numpy gather of the payloads); a truncated or unindexed file goes through the record scan of :func:`read_raw`.
 """
 from __future__ import annotations
 

@@ -69,6 +69,9 @@ def offline(path: str, rate: float, fast: bool = True, **kw) -> tuple[float, flo
 
 
 def through_node(path: str, minutes: float, rate: float, chunk: int = 50) -> tuple[float, int, int]:
+    # own DDS domain, localhost only (like the test conftest): other processes' imu/data_raw stay out
+    os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
@@ -142,7 +145,7 @@ def main(argv=None):
     for fast, alg in runs:
         tr, te, k = offline(a.bag, a.rate, fast=fast, algorithm=alg, nmni=True)
         reads.setdefault(fast, tr)
-        how = "bulk CDR codec" if fast else "fast=False: rclpy per message (before)"
+        how = "bulk: indexed MCAP + CDR codec" if fast else "fast=False: rclpy per message (before)"
         print(f"| offline read_arrays ({how}) + batch.estimate (nmni_{alg}, 6D) | {dur / 3600:.2f} h | "
               f"{tr + te:.2f} (read {tr:.2f}, filter {te:.3f}) | {dur / (tr + te):,.0f} |")
     if a.node_minutes > 0:
@@ -150,7 +153,7 @@ def main(argv=None):
         print(f"| bag -> FusionNode over DDS, in-process (nmni_madgwick, 6D) | first {sent / a.rate / 60:.1f} min | "
               f"{wall:.1f} ({out}/{sent} outputs) | {sent / a.rate / wall:,.1f} |")
     if False in reads:
-        print(f"\nread_arrays: bulk codec {reads[True]:.2f} s vs rclpy per message {reads[False]:.2f} s "
+        print(f"\nread_arrays: bulk {reads[True]:.2f} s vs rclpy per message {reads[False]:.2f} s "
               f"({reads[False] / reads[True]:.1f}x faster, same run)")
     if not a.keep:
         shutil.rmtree(a.bag, ignore_errors=True)
