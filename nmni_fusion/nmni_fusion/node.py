@@ -4,6 +4,13 @@ Subscribes ``imu/data_raw`` (sensor_msgs/Imu) and, with ``use_mag``, ``imu/mag``
 latest sample used; IMU samples are never held back for it).  Publishes ``imu/data`` (the input with the
 orientation filled in), ``imu/rpy`` (geometry_msgs/Vector3Stamped, rad), optionally TF (needs tf2_msgs),
 and ``/diagnostics``.  Service ``~/restart_bias_calibration`` (std_srvs/Trigger).
+
+Inputs use sensor-data QoS (best effort) with a queue depth of :data:`INPUT_QUEUE_DEPTH` (100) instead of 5, so a
+short stall of the node's thread at kHz rates does not drop samples; override with
+``qos_overrides./<ns>/imu/data_raw.subscription.depth`` (and ``.reliability``).  The IMU callback is written for
+kHz input: plain-float checks, :meth:`OrientationFilter.update_scalar`, the scalar quaternion helpers of
+``imu_driver.common.quaternion``, and ``imu/data`` is the received message itself with the orientation filled in
+(see ``ptu_reference/EVALUATION.md``, node latency).
 """
 from __future__ import annotations
 

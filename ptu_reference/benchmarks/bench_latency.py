@@ -40,6 +40,13 @@ STAMP_OFFSET = 4   # CDR: 4-byte encapsulation header, then header.stamp.sec (in
 PATTERN_S = 4.0 * math.pi  # period of the gyro pattern wz = 0.5 sin(0.5 t)
 
 
+def _main_thread_cpu(pid: int) -> float:
+    """CPU seconds of the process's main thread (rclpy executor + Python callbacks; the rest are DDS threads)."""
+    with open(f"/proc/{pid}/task/{pid}/stat") as f:
+        parts = f.read().rsplit(")", 1)[1].split()
+    return (int(parts[11]) + int(parts[12])) / os.sysconf("SC_CLK_TCK")
+
+
 # ---- publisher process ---------------------------------------------------------------------------------------
 def _pattern(rate: float) -> list[bytearray]:
     """One period of serialised inputs: wz = 0.5 sin(0.5 t) rad/s plus noise; stamps patched at send time."""
@@ -87,17 +94,18 @@ def publisher_main(rate: float, seconds: float, warmup: float, node_pid: int, ou
         elif d < -period:
             late += 1
         if i == n_warm:
-            cpu0 = (cpu_seconds(node_pid), os.times(), time.monotonic())
+            cpu0 = (cpu_seconds(node_pid), os.times(), time.monotonic(), _main_thread_cpu(node_pid))
         b = bufs[i % len(bufs)]
         ns = time.time_ns()
         pack("<iI", b, STAMP_OFFSET, ns // 1_000_000_000, ns % 1_000_000_000)
         pub.publish(bytes(b))
         if i >= n_warm:
             sent[i - n_warm] = ns
-    cpu1 = (cpu_seconds(node_pid), os.times(), time.monotonic())
+    cpu1 = (cpu_seconds(node_pid), os.times(), time.monotonic(), _main_thread_cpu(node_pid))
     np.save(out_path + ".npy", sent)
     with open(out_path + ".json", "w") as f:
-        json.dump({"node_cpu": cpu1[0] - cpu0[0], "wall": cpu1[2] - cpu0[2], "sent_all": n_total,
+        json.dump({"node_cpu": cpu1[0] - cpu0[0], "node_main_cpu": cpu1[3] - cpu0[3], "wall": cpu1[2] - cpu0[2],
+                   "sent_all": n_total,
                    "pub_cpu": (cpu1[1].user + cpu1[1].system) - (cpu0[1].user + cpu0[1].system), "late": late}, f)
     node.destroy_node()
     rclpy.shutdown()
@@ -105,14 +113,23 @@ def publisher_main(rate: float, seconds: float, warmup: float, node_pid: int, ou
 
 
 # ---- node + subscriber -----------------------------------------------------------------------------------------
+_RUN_EVENTS = ("import importlib, sys; sys.path.insert(0, sys.argv[2]); from imu_driver.node_main import run_node; "
+               "m, c = sys.argv[1].split(':'); sys.exit(run_node(getattr(importlib.import_module(m), c), sys.argv[1:], "
+               "prog=c))")
+
+
 def start_node(target: str, name: str, params: list[str], executor: str, profile: str | None = None):
+    """``events``: ``imu_driver.node_main.run_node(<class>)``, i.e. exactly what the ``nmni-fusion`` console script
+    runs (EventsExecutor); ``single``: benchmarks/run_node.py (SingleThreadedExecutor)."""
     prof = ["-m", "cProfile", "-o", profile] if profile else []
     if executor == "events":
-        mod, cls = target.split(":")
-        if cls != "FusionNode" or mod != "nmni_fusion.node":
-            raise SystemExit("bench_latency: error: --executor events runs `python -m nmni_fusion.node`; "
-                             "use --executor single for another --node")
-        cmd = [sys.executable] + prof + ["-m", mod, "--ros-args", "-r", f"__node:={name}"]
+        if profile:  # cProfile needs a script or module, not -c
+            if target != "nmni_fusion.node:FusionNode":
+                raise SystemExit("bench_latency: error: --profile with --executor events needs the default --node")
+            cmd = [sys.executable] + prof + ["-m", "nmni_fusion.node"]
+        else:
+            cmd = [sys.executable, "-c", _RUN_EVENTS, target, os.path.dirname(os.path.abspath(__file__))]
+        cmd += ["--ros-args", "-r", f"__node:={name}"]
         for p in params:
             cmd += ["-p", p.replace(":=", "=").replace("=", ":=", 1)]
     else:
@@ -211,6 +228,7 @@ def run_rate(rate: float, seconds: float, warmup: float, target: str, params: li
                 "max_ms": float(max(lat)) if lat else float("nan"),
                 "cpu_pct": 100.0 * info["node_cpu"] / info["wall"],
                 "cpu_us_per_msg": 1e6 * info["node_cpu"] / max(1, int(sent.size)),
+                "main_us_per_msg": 1e6 * info["node_main_cpu"] / max(1, int(sent.size)),
                 "pub_cpu_pct": 100.0 * info["pub_cpu"] / info["wall"],
                 "sub_cpu_pct": 100.0 * ((me1.user + me1.system) - (me0.user + me0.system)) / (me1.elapsed - me0.elapsed),
                 "seconds": seconds, "load": os.getloadavg()[0]}
@@ -248,17 +266,20 @@ def main(argv=None):
     print(f"Node latency ({a.node} {' '.join(a.p)}, {a.executor} executor), stamp -> arrival at a subscriber, "
           f"{a.seconds:.0f} s per rate, {os.cpu_count()} CPU(s)\n")
     print("| input rate [Hz] | sent | dropped at subscriber | lost at node input | p50 [ms] | p99 [ms] | max [ms] "
-          "| node CPU [%] | node CPU per input [µs] | publisher / subscriber CPU [%] | load avg |")
+          "| node CPU [%] | node CPU per input [µs] (main thread) | publisher / subscriber CPU [%] | load avg |")
     print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for r in rows:
-        din = "?" if r["node_rx"] is None else f"{100.0 * (r['sent_all'] - r['node_rx']) / r['sent_all']:.1f} %"
+        lost = None if r["node_rx"] is None else r["sent_all"] - r["node_rx"]
+        din = "?" if lost is None else f"{lost} ({100.0 * lost / r['sent_all']:.2f} %)"
         print(f"| {r['rate']:g} | {r['sent']} | {r['dropped']} | {din} | {r['p50_ms']:.3f} | {r['p99_ms']:.3f} | "
-              f"{r['max_ms']:.3f} | {r['cpu_pct']:.1f} | {r['cpu_us_per_msg']:.0f} | "
+              f"{r['max_ms']:.3f} | {r['cpu_pct']:.1f} | {r['cpu_us_per_msg']:.0f} ({r['main_us_per_msg']:.0f}) | "
               f"{r['pub_cpu_pct']:.1f} / {r['sub_cpu_pct']:.1f} | {r['load']:.1f} |")
-    print("\nDropped = inputs without an output at the subscriber; 'lost at node input' = share of all published inputs "
-          "(warm-up included) that the node's /diagnostics 'received' counter never saw. QoS: sensor data (best effort, "
+    print("\nDropped = inputs without an output at the subscriber; 'lost at node input' = published inputs (warm-up "
+          "included) that the node's /diagnostics 'received' counter never saw. QoS: sensor data (best effort, "
           "depth 5) at the publisher, the node's own input QoS; the subscriber is best effort with depth 1000. Node CPU = "
-          "all threads of the node process over the measured window, per input = node CPU time / inputs sent.")
+          "all threads of the node process over the measured window; per input = node CPU time / inputs sent, in "
+          "parentheses the node's main thread only (rclpy executor, deserialisation, Python callback, publish; the rest "
+          "is DDS threads).")
     return 0
 
 
