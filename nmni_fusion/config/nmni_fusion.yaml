@@ -46,7 +46,7 @@
     # improved: time constant of a gyro-bias re-estimation while all three axes are stationary (0 = off; off by default: slightly worse on BROAD) [s]; [0, 1e+06]
     rest_bias_tau: 0.0
     # improved (Madgwick/Mahony): time constant of the in-motion gyro-bias estimation from the tilt-correction rate (0 = off) [s]; [0, 1e+06]
-    motion_bias_tau: 150.0
+    motion_bias_tau: 75.0
     # improved: bound of the in-motion bias correction per axis [deg/s]; [0, 100]
     motion_bias_max: 2.0
     # improved (Madgwick/Mahony): order of the strapdown-frame acc low-pass: 1 = first order (τ = acc_lowpass_tau), 2 = Butterworth with cut-off √2/(2π·acc_lowpass_tau) as VQF's tauAcc; one of 1, 2

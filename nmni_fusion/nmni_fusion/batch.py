@@ -36,9 +36,9 @@ VARIANTS = [
     ("nmni_complementary", dict(algorithm="complementary", nmni=True), _M, "NMNI-complementary α = 0.98"),
     ("kalman", dict(algorithm="kalman", nmni=False), _M, "per-axis Kalman, thesis preset, raw gyro"),
     ("nmni_kalman", dict(algorithm="kalman", nmni=True), _M, "NMNI per-axis Kalman, thesis preset"),
-    ("nmni_madgwick_improved", dict(algorithm="madgwick", nmni=True, variant="improved", beta=0.1), _M,
+    ("nmni_madgwick_improved", dict(algorithm="madgwick", nmni=True, variant="improved", beta=0.02), _M,
      "improved NMNI-Madgwick (strapdown-frame 2nd-order acc low-pass, in-motion bias, heading-only mag), "
-     "β = 0.1"),
+     "β = 0.02"),
     ("nmni_mahony_improved", dict(algorithm="mahony", nmni=True, variant="improved"), _M,
      "improved NMNI-Mahony (strapdown-frame 2nd-order acc low-pass, in-motion bias, heading-only mag), "
      "thesis Kp/Ki"),

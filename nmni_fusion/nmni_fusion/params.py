@@ -80,7 +80,7 @@ class ImprovedParams(ParamSpec):
     rest_bias_tau: float = param(0.0, "improved: time constant of a gyro-bias re-estimation while all three "
                                       "axes are stationary (0 = off; off by default: slightly worse on BROAD)",
                                  unit="s", min=0.0, max=1e6)
-    motion_bias_tau: float = param(150.0, "improved (Madgwick/Mahony): time constant of the in-motion gyro-bias "
+    motion_bias_tau: float = param(75.0, "improved (Madgwick/Mahony): time constant of the in-motion gyro-bias "
                                           "estimation from the tilt-correction rate (0 = off)", unit="s",
                                    min=0.0, max=1e6)
     motion_bias_max: float = param(2.0, "improved: bound of the in-motion bias correction per axis",

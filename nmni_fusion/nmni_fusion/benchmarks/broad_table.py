@@ -9,7 +9,7 @@ Means over trials.  Data: Laidig et al. (2021), BROAD, Data 6(7):72, CC BY 4.0.
 
 ``--cv``: cross-validation of the improved variant's tuned values (6D).  Every configuration of ``CV_GRID``
 (algorithm gain, acc low-pass τ and order, in-motion bias τ) is run on every trial once; the selection rule
-is "lowest mean 6D total RMSE on the training trials".  Printed: in-sample (selected and evaluated on all
+is "lowest mean 6D total RMSE on the training trials" (a second table: lowest mean 6D inclination RMSE).  Printed: in-sample (selected and evaluated on all
 trials), 2-fold (trials sorted by name, fold A = even positions, fold B = odd; select on one fold, report on
 the other; the held-out figure is the mean over all trials, each scored with the configuration selected
 without it) and leave-one-trial-out (each trial scored with the configuration selected on the other trials),
@@ -32,21 +32,24 @@ ROWS = [
     ("NMNI-Mahony (thesis Kp/Ki)", "mahony", dict(nmni=True)),
     ("NMNI-complementary α=0.98", "complementary", dict(nmni=True)),
     ("NMNI-Kalman (thesis Q/R)", "kalman", dict(nmni=True)),
-    ("improved NMNI-Madgwick, β=0.1", "madgwick", dict(nmni=True, variant="improved", beta=0.1)),
+    ("improved NMNI-Madgwick, β=0.02 (defaults: CV-selected by 6D inclination)", "madgwick",
+     dict(nmni=True, variant="improved", beta=0.02)),
+    ("improved NMNI-Madgwick, β=0.1, motion_bias_tau=150 (in-sample best 6D total)", "madgwick",
+     dict(nmni=True, variant="improved", beta=0.1, motion_bias_tau=150.0)),
     ("improved NMNI-Mahony, Kp=20", "mahony", dict(nmni=True, variant="improved", kp=20.0)),
     ("improved NMNI-Mahony (thesis Kp/Ki)", "mahony", dict(nmni=True, variant="improved")),
 ]
-_IM = dict(nmni=True, variant="improved", beta=0.1)
+_IM = dict(nmni=True, variant="improved", beta=0.02)
 ABLATION = [
-    ("improved Madgwick β=0.1 without acc low-pass", "madgwick", dict(_IM, acc_lowpass_tau=0.0)),
-    ("improved Madgwick β=0.1, first-order acc low-pass", "madgwick", dict(_IM, acc_lowpass_order=1)),
-    ("improved Madgwick β=0.1, no in-motion bias", "madgwick", dict(_IM, motion_bias_tau=0.0)),
-    ("improved Madgwick β=0.1, 1st order, no in-motion bias", "madgwick",
+    ("improved Madgwick β=0.02 without acc low-pass", "madgwick", dict(_IM, acc_lowpass_tau=0.0)),
+    ("improved Madgwick β=0.02, first-order acc low-pass", "madgwick", dict(_IM, acc_lowpass_order=1)),
+    ("improved Madgwick β=0.02, no in-motion bias", "madgwick", dict(_IM, motion_bias_tau=0.0)),
+    ("improved Madgwick β=0.02, 1st order, no in-motion bias", "madgwick",
      dict(_IM, acc_lowpass_order=1, motion_bias_tau=0.0)),
-    ("improved Madgwick β=0.1, per-axis gating", "madgwick", dict(_IM, joint_gating=False)),
-    ("improved Madgwick β=0.1, thesis N=100/n=10", "madgwick", dict(_IM, improved_bias_samples=0,
+    ("improved Madgwick β=0.02, per-axis gating", "madgwick", dict(_IM, joint_gating=False)),
+    ("improved Madgwick β=0.02, thesis N=100/n=10", "madgwick", dict(_IM, improved_bias_samples=0,
                                                                    improved_window=0)),
-    ("improved Madgwick β=0.1 + rest bias re-est. 5 s", "madgwick", dict(_IM, rest_bias_tau=5.0)),
+    ("improved Madgwick β=0.02 + rest bias re-est. 5 s", "madgwick", dict(_IM, rest_bias_tau=5.0)),
     ("improved Mahony (thesis Kp/Ki), 1st order, no in-motion bias (old default)", "mahony",
      dict(nmni=True, variant="improved", acc_lowpass_order=1, motion_bias_tau=0.0)),
 ]
@@ -83,27 +86,18 @@ def _label(alg, kw):
     return alg + " " + ", ".join(f"{k}={v:g}" for k, v in kw.items())
 
 
-def run_cv(trials, broad, estimate, run_vqf, grid_name="full") -> None:
-    """Select on training trials by mean 6D total RMSE, report on held-out trials (see module doc)."""
-    grid = cv_grid(grid_name)
+def _cv_report(trials, broad, grid, grid_name, res, vqf, crit) -> None:
+    """Print the in-sample / 2-fold / leave-one-trial-out figures for one selection criterion."""
     n = len(trials)
-    t0 = time.perf_counter()
-    vqf = [broad.trial_metrics(run_vqf(tr.gyr, tr.acc, None, rate=tr.rate), tr, "6d") for tr in trials]
-    res = []          # res[c][t] = metrics dict of configuration c on trial t
-    for c, (alg, kw) in enumerate(grid):
-        res.append([broad.trial_metrics(estimate(tr.gyr, tr.acc, None, rate=tr.rate, algorithm=alg, nmni=True,
-                                                 variant="improved", **kw), tr, "6d") for tr in trials])
-        if c % 24 == 23:
-            print(f"  cv grid {c + 1}/{len(grid)} ({time.perf_counter() - t0:.0f} s)", file=sys.stderr)
-    tot = [[m["total_rmse_deg"] for m in r] for r in res]
+    tot = [[m[crit] for m in r] for r in res]
 
     def select(train):
         return min(range(len(grid)), key=lambda c: sum(tot[c][t] for t in train) / len(train))
 
     order = sorted(range(n), key=lambda t: trials[t].name)
     folds = [order[0::2], order[1::2]]
-    print(f"\nCross-validation (6D, improved variant, grid {grid_name!r}: {len(grid)} configurations, selection = lowest mean 6D total "
-          f"RMSE on the training trials; VQF 2.1.2 defaults on the same trials, same run)")
+    print(f"\nCross-validation (6D, improved variant, grid {grid_name!r}: {len(grid)} configurations, selection = lowest mean 6D "
+          f"{crit[:-9]} RMSE on the training trials; VQF 2.1.2 defaults on the same trials, same run)")
     print("| evaluation | trials | filter | 6D total | 6D heading | 6D incl. | 6D rest drift |")
     print("|---|---|---|---|---|---|---|")
     allt = list(range(n))
@@ -134,6 +128,22 @@ def run_cv(trials, broad, estimate, run_vqf, grid_name="full") -> None:
     print(f"| all | {n} | VQF | {_fmt(broad.mean_metrics(vqf))} |")
     print("LOTO selections: " + "; ".join(f"{_label(*grid[c])} x{k}" for c, k in
                                           sorted(picks.items(), key=lambda x: -x[1])))
+
+
+def run_cv(trials, broad, estimate, run_vqf, grid_name="full") -> None:
+    """Select on training trials by mean 6D total RMSE, report on held-out trials (see module doc)."""
+    grid = cv_grid(grid_name)
+    n = len(trials)
+    t0 = time.perf_counter()
+    vqf = [broad.trial_metrics(run_vqf(tr.gyr, tr.acc, None, rate=tr.rate), tr, "6d") for tr in trials]
+    res = []          # res[c][t] = metrics dict of configuration c on trial t
+    for c, (alg, kw) in enumerate(grid):
+        res.append([broad.trial_metrics(estimate(tr.gyr, tr.acc, None, rate=tr.rate, algorithm=alg, nmni=True,
+                                                 variant="improved", **kw), tr, "6d") for tr in trials])
+        if c % 24 == 23:
+            print(f"  cv grid {c + 1}/{len(grid)} ({time.perf_counter() - t0:.0f} s)", file=sys.stderr)
+    for crit in ("total_rmse_deg", "inclination_rmse_deg"):
+        _cv_report(trials, broad, grid, grid_name, res, vqf, crit)
     print(f"  (cv {time.perf_counter() - t0:.0f} s)", file=sys.stderr)
 
 
