@@ -102,6 +102,7 @@ def publisher_main(rate: float, seconds: float, warmup: float, node_pid: int, ou
         if i >= n_warm:
             sent[i - n_warm] = ns
     cpu1 = (cpu_seconds(node_pid), os.times(), time.monotonic(), _main_thread_cpu(node_pid))
+    time.sleep(0.5)  # let DDS send the last samples before this participant goes away
     np.save(out_path + ".npy", sent)
     with open(out_path + ".json", "w") as f:
         json.dump({"node_cpu": cpu1[0] - cpu0[0], "node_main_cpu": cpu1[3] - cpu0[3], "wall": cpu1[2] - cpu0[2],
@@ -222,6 +223,7 @@ def run_rate(rate: float, seconds: float, warmup: float, target: str, params: li
             info = json.load(f)
         node_rx = (rx1 - rx0) if (rx0 is not None and rx1 is not None) else None
         lat = [(arrivals[s] - s) * 1e-6 for s in sent.tolist() if s in arrivals]
+        missing = [i for i, s in enumerate(sent.tolist()) if s not in arrivals]
         return {"rate": rate, "sent": int(sent.size), "received": len(lat), "dropped": int(sent.size) - len(lat),
                 "node_rx": node_rx, "sent_all": info["sent_all"], "late": info["late"],
                 "p50_ms": percentile(lat, 50), "p99_ms": percentile(lat, 99),
@@ -231,7 +233,7 @@ def run_rate(rate: float, seconds: float, warmup: float, target: str, params: li
                 "main_us_per_msg": 1e6 * info["node_main_cpu"] / max(1, int(sent.size)),
                 "pub_cpu_pct": 100.0 * info["pub_cpu"] / info["wall"],
                 "sub_cpu_pct": 100.0 * ((me1.user + me1.system) - (me0.user + me0.system)) / (me1.elapsed - me0.elapsed),
-                "seconds": seconds, "load": os.getloadavg()[0]}
+                "seconds": seconds, "load": os.getloadavg()[0], "missing": missing}
     finally:
         if pub_proc is not None and pub_proc.poll() is None:
             pub_proc.kill()
@@ -274,6 +276,10 @@ def main(argv=None):
         print(f"| {r['rate']:g} | {r['sent']} | {r['dropped']} | {din} | {r['p50_ms']:.3f} | {r['p99_ms']:.3f} | "
               f"{r['max_ms']:.3f} | {r['cpu_pct']:.1f} | {r['cpu_us_per_msg']:.0f} ({r['main_us_per_msg']:.0f}) | "
               f"{r['pub_cpu_pct']:.1f} / {r['sub_cpu_pct']:.1f} | {r['load']:.1f} |")
+    for r in rows:
+        if r["missing"]:
+            print(f"\n{r['rate']:g} Hz: indices (in the measured window of {r['sent']}) of the inputs without output: "
+                  + ", ".join(map(str, r["missing"][:20])) + (" ..." if len(r["missing"]) > 20 else ""))
     print("\nDropped = inputs without an output at the subscriber; 'lost at node input' = published inputs (warm-up "
           "included) that the node's /diagnostics 'received' counter never saw. QoS: sensor data (best effort, "
           "depth 5) at the publisher, the node's own input QoS; the subscriber is best effort with depth 1000. Node CPU = "
