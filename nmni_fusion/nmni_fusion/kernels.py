@@ -258,16 +258,15 @@ def _init(st, ax, ay, az, mx, my, mz, use_mag, acc_norm):
 
 
 @njit(cache=True, inline="always")
-def _integrate(st, o, gx, gy, gz, dt):
-    """q += ½ q ⊗ ω Δt, normalised (q = st[o:o+4])."""
-    w = st[o]
-    x = st[o + 1]
-    y = st[o + 2]
-    z = st[o + 3]
-    dw = 0.5 * (-x * gx - y * gy - z * gz)
-    dx = 0.5 * (w * gx + y * gz - z * gy)
-    dy = 0.5 * (w * gy - x * gz + z * gx)
-    dz = 0.5 * (w * gz + x * gy - y * gx)
+def _qdot(w, x, y, z, gx, gy, gz):
+    """Quaternion derivative ½ q ⊗ (0, ω)."""
+    return (0.5 * (-x * gx - y * gy - z * gz), 0.5 * (w * gx + y * gz - z * gy),
+            0.5 * (w * gy - x * gz + z * gx), 0.5 * (w * gz + x * gy - y * gx))
+
+
+@njit(cache=True, inline="always")
+def _advance(st, o, w, x, y, z, dw, dx, dy, dz, dt):
+    """st[o:o+4] = normalise(q + q̇ Δt)."""
     w += dt * dw
     x += dt * dx
     y += dt * dy
@@ -280,15 +279,23 @@ def _integrate(st, o, gx, gy, gz, dt):
 
 
 @njit(cache=True, inline="always")
+def _integrate(st, o, gx, gy, gz, dt):
+    """q += ½ q ⊗ ω Δt, normalised (q = st[o:o+4])."""
+    w = st[o]
+    x = st[o + 1]
+    y = st[o + 2]
+    z = st[o + 3]
+    dw, dx, dy, dz = _qdot(w, x, y, z, gx, gy, gz)
+    _advance(st, o, w, x, y, z, dw, dx, dy, dz, dt)
+
+
+@njit(cache=True, inline="always")
 def _madgwick(st, o, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc, use_mag, beta, dt):
     w = st[o]
     x = st[o + 1]
     y = st[o + 2]
     z = st[o + 3]
-    dw = 0.5 * (-x * gx - y * gy - z * gz)
-    dx = 0.5 * (w * gx + y * gz - z * gy)
-    dy = 0.5 * (w * gy - x * gz + z * gx)
-    dz = 0.5 * (w * gz + x * gy - y * gx)
+    dw, dx, dy, dz = _qdot(w, x, y, z, gx, gy, gz)
     if use_acc:
         # gradient of ½|Rᵀ e_z − â|² (Madgwick 2010, IMU form)
         ww = w * w
@@ -331,15 +338,7 @@ def _madgwick(st, o, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc, use_mag, beta,
             dx -= ns * s1
             dy -= ns * s2
             dz -= ns * s3
-    w += dt * dw
-    x += dt * dx
-    y += dt * dy
-    z += dt * dz
-    n = 1.0 / math.sqrt(w * w + x * x + y * y + z * z)
-    st[o] = w * n
-    st[o + 1] = x * n
-    st[o + 2] = y * n
-    st[o + 3] = z * n
+    _advance(st, o, w, x, y, z, dw, dx, dy, dz, dt)
 
 
 @njit(cache=True, inline="always")
