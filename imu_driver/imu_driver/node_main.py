@@ -10,7 +10,7 @@ import os
 import signal
 import sys
 
-__all__ = ["run_node"]
+__all__ = ["run_node", "split_ros_args"]
 
 
 def run_node(cls, args=None, prog: str | None = None) -> int:
@@ -59,3 +59,12 @@ def run_node(cls, args=None, prog: str | None = None) -> int:
         if rclpy.ok():
             rclpy.shutdown()
     return rc
+
+
+def split_ros_args(argv: list[str]) -> tuple[list[str], list[str]]:
+    """``(cli_args, ros_args)``: everything from ``--ros-args`` on is left to rclpy."""
+    argv = list(argv)
+    if "--ros-args" in argv:
+        i = argv.index("--ros-args")
+        return argv[:i], argv[i:]
+    return argv, []

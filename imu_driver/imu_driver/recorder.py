@@ -163,12 +163,9 @@ def main(args=None) -> int:
     import argparse
     import sys
 
-    from .node_main import run_node
+    from .node_main import run_node, split_ros_args
     argv = list(sys.argv[1:] if args is None else args)
-    ros_args = []
-    if "--ros-args" in argv:
-        i = argv.index("--ros-args")
-        argv, ros_args = argv[:i], argv[i:]
+    argv, ros_args = split_ros_args(argv)
     ap = argparse.ArgumentParser(prog="imu-record", description="record topics into a rosbag2 MCAP bag")
     ap.add_argument("-o", "--output", default="", help="bag directory to create (default ./out/record_<time>)")
     ap.add_argument("--topics", default=None, help=f"comma-separated topics (default {DEFAULT_TOPICS})")

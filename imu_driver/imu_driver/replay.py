@@ -24,6 +24,7 @@ from typing import Callable, Iterable, Mapping
 import numpy as np
 
 from .bagio import BagError, BagInfo, bag_info, message_class, read_arrays, read_raw
+from .node_main import split_ros_args
 
 __all__ = ["replay_offline", "load_arrays", "ReplayNode", "main", "load_raw"]
 
@@ -211,10 +212,7 @@ def _fail(prog: str, msg: str) -> int:
 def main(args=None) -> int:
     import argparse
     argv = list(sys.argv[1:] if args is None else args)
-    ros_args = []
-    if "--ros-args" in argv:
-        i = argv.index("--ros-args")
-        argv, ros_args = argv[:i], argv[i:]
+    argv, ros_args = split_ros_args(argv)
     ap = argparse.ArgumentParser(prog="imu-replay", description="replay a rosbag2 MCAP bag")
     ap.add_argument("bag", help="bag directory or .mcap file")
     ap.add_argument("--rate", type=float, default=1.0, help="playback speed factor (default 1.0)")
