@@ -6,8 +6,8 @@ import os
 import numpy as np
 import pytest
 
-from imu_driver.common.quaternion import (convert_world_frame, quat_angle, quat_conj, quat_from_rpy, quat_mul,
-                                          quat_rotate, quat_to_rpy, world_frame_quat)
+from imu_driver.common.quaternion import (convert_world_frame, quat_angle, quat_conj, quat_from_rpy, quat_integrate,
+                                          quat_mul, quat_rotate, world_frame_quat)
 from nmni_fusion.batch import estimate, estimate_full
 from nmni_fusion.core import OrientationFilter, make_config, tf_rotation
 from nmni_fusion.params import ALGORITHMS, NmniParams
@@ -25,15 +25,7 @@ def rotating(n=3000, seed=0, bias=(0.01, -0.02, 0.015), rest=300):
     m = t >= rest * dt
     tt = t[m] - rest * dt
     w[m] = np.stack([0.6 * np.sin(0.7 * tt), 0.5 * np.sin(1.1 * tt + 1), 0.8 * np.sin(0.4 * tt)], axis=1)
-    q = np.zeros((n, 4))
-    q[0] = quat_from_rpy(0.1, -0.05, 0.3)
-    for k in range(1, n):
-        om = w[k - 1]
-        ang = np.linalg.norm(om) * dt
-        dq = np.array([1.0, 0, 0, 0]) if ang == 0 else np.concatenate(
-            [[math.cos(ang / 2)], math.sin(ang / 2) * om / np.linalg.norm(om)])
-        q[k] = quat_mul(q[k - 1], dq)
-        q[k] /= np.linalg.norm(q[k])
+    q = quat_integrate(quat_from_rpy(0.1, -0.05, 0.3), w, dt)
     acc = quat_rotate(quat_conj(q), np.array([0, 0, G])) + rng.normal(0, 0.02, (n, 3))
     b_enu = np.array([0.0, 20.0, -40.0])
     mag = quat_rotate(quat_conj(q), b_enu) + rng.normal(0, 0.2, (n, 3))

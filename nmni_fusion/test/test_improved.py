@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from imu_driver.common.quaternion import quat_conj, quat_mul, quat_rotate
+from imu_driver.common.quaternion import quat_conj, quat_integrate, quat_rotate
 from nmni_fusion import kernels as K
 from nmni_fusion.batch import estimate
 from nmni_fusion.core import OrientationFilter
@@ -23,15 +23,7 @@ def spinning(n=20000, seed=1, step=(0.02, -0.015, 0.01), rest=500):
     m = t >= rest * dt
     tt = t[m] - rest * dt
     w[m] = np.stack([0.5 * np.sin(0.3 * tt), 0.4 * np.sin(0.23 * tt + 1), 0.6 * np.sin(0.17 * tt)], axis=1)
-    q = np.zeros((n, 4))
-    q[0] = [1.0, 0.0, 0.0, 0.0]
-    for k in range(1, n):
-        om = w[k - 1]
-        ang = np.linalg.norm(om) * dt
-        dq = np.array([1.0, 0, 0, 0]) if ang == 0 else np.concatenate(
-            [[math.cos(ang / 2)], math.sin(ang / 2) * om / np.linalg.norm(om)])
-        q[k] = quat_mul(q[k - 1], dq)
-        q[k] /= np.linalg.norm(q[k])
+    q = quat_integrate([1.0, 0.0, 0.0, 0.0], w, dt)
     acc = quat_rotate(quat_conj(q), np.array([0, 0, G])) + rng.normal(0, 0.05, (n, 3))
     gyr = w + rng.normal(0, 0.001, (n, 3))
     gyr[rest:] += np.array(step)

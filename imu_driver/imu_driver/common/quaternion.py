@@ -21,7 +21,7 @@ __all__ = [
     "quat_mul", "quat_conj", "quat_inv", "quat_normalize", "quat_rotate", "quat_from_axis_angle",
     "quat_from_rotvec", "quat_to_rotvec", "quat_from_rpy", "quat_to_rpy", "quat_to_matrix",
     "quat_from_matrix", "quat_angle", "quat_from_two_vectors", "quat_from_acc_mag", "world_frame_quat",
-    "convert_world_frame", "WORLD_FRAMES", "IDENTITY", "quat_slerp", "quat_canonical",
+    "convert_world_frame", "WORLD_FRAMES", "IDENTITY", "quat_slerp", "quat_canonical", "quat_integrate",
 ]
 
 IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
@@ -280,3 +280,18 @@ def quat_to_rpy_scalar(w: float, x: float, y: float, z: float) -> tuple[float, f
     yaw = _math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
     return roll, pitch, yaw
 
+
+
+def quat_integrate(q0, omega, dt: float) -> np.ndarray:
+    """Orientations from body rates: ``q[0] = q0``, ``q[k] = q[k-1] ⊗ exp(½ ω[k-1] Δt)``, normalised.
+
+    Exact for a rate held constant over each step (the strapdown reference used by tests and simulators).
+    """
+    omega = _as(omega)
+    dq = quat_from_rotvec(omega[:-1] * float(dt))
+    q = np.empty((omega.shape[0], 4))
+    q[0] = quat_normalize(q0)
+    for k in range(1, q.shape[0]):
+        p = quat_mul(q[k - 1], dq[k - 1])
+        q[k] = p / np.linalg.norm(p)
+    return q
