@@ -310,9 +310,7 @@ def _madgwick(st, o, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc, use_mag, beta,
         s3 = 4.0 * xx * z - 2.0 * x * ax + 4.0 * yy * z - 2.0 * y * ay
         if use_mag:
             # field reference b = [0, b_h, b_z] in ENU from h = q ⊗ m ⊗ q*; gradient 2·b ⊗ q ⊗ m
-            hx = (ww + xx - yy - zz) * mx + 2.0 * (x * y - w * z) * my + 2.0 * (x * z + w * y) * mz
-            hy = 2.0 * (x * y + w * z) * mx + (ww - xx + yy - zz) * my + 2.0 * (y * z - w * x) * mz
-            hz = 2.0 * (x * z - w * y) * mx + 2.0 * (y * z + w * x) * my + (ww - xx - yy + zz) * mz
+            hx, hy, hz = _rot(w, x, y, z, mx, my, mz)
             bh = math.sqrt(hx * hx + hy * hy)
             bz = hz
             # p = b ⊗ q  with b = (0, 0, bh, bz)
@@ -360,9 +358,7 @@ def _mahony(st, o, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc, use_mag, kp, ki,
             xx = x * x
             yy = y * y
             zz = z * z
-            hx = (ww + xx - yy - zz) * mx + 2.0 * (x * y - w * z) * my + 2.0 * (x * z + w * y) * mz
-            hy = 2.0 * (x * y + w * z) * mx + (ww - xx + yy - zz) * my + 2.0 * (y * z - w * x) * mz
-            hz = 2.0 * (x * z - w * y) * mx + 2.0 * (y * z + w * x) * my + (ww - xx - yy + zz) * mz
+            hx, hy, hz = _rot(w, x, y, z, mx, my, mz)
             bh = math.sqrt(hx * hx + hy * hy)
             # estimated field direction in the sensor frame u = Rᵀ [0, bh, hz]
             ux = 2.0 * (x * y + w * z) * bh + 2.0 * (x * z - w * y) * hz
@@ -445,12 +441,8 @@ def _kalman(st, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc, use_mag, q_acc, q_b
 
 
 @njit(cache=True, inline="always")
-def _rotate(st, o, vx, vy, vz):
-    """R(q) v for q = st[o:o+4]."""
-    w = st[o]
-    x = st[o + 1]
-    y = st[o + 2]
-    z = st[o + 3]
+def _rot(w, x, y, z, vx, vy, vz):
+    """R(q) v for q = (w, x, y, z) (unit)."""
     ww = w * w
     xx = x * x
     yy = y * y
@@ -458,6 +450,12 @@ def _rotate(st, o, vx, vy, vz):
     return ((ww + xx - yy - zz) * vx + 2.0 * (x * y - w * z) * vy + 2.0 * (x * z + w * y) * vz,
             2.0 * (x * y + w * z) * vx + (ww - xx + yy - zz) * vy + 2.0 * (y * z - w * x) * vz,
             2.0 * (x * z - w * y) * vx + 2.0 * (y * z + w * x) * vy + (ww - xx - yy + zz) * vz)
+
+
+@njit(cache=True, inline="always")
+def _rotate(st, o, vx, vy, vz):
+    """R(q) v for q = st[o:o+4]."""
+    return _rot(st[o], st[o + 1], st[o + 2], st[o + 3], vx, vy, vz)
 
 
 @njit(cache=True, inline="always")
@@ -551,13 +549,7 @@ def _improved(st, nm, fp, still, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_a
                 x = -st[S_QG + 1]
                 y = -st[S_QG + 2]
                 z = -st[S_QG + 3]
-                ww = w * w
-                xx = x * x
-                yy = y * y
-                zz = z * z
-                bx = (ww + xx - yy - zz) * r1 + 2.0 * (x * y - w * z) * r2 + 2.0 * (x * z + w * y) * r3
-                by = 2.0 * (x * y + w * z) * r1 + (ww - xx + yy - zz) * r2 + 2.0 * (y * z - w * x) * r3
-                bz = 2.0 * (x * z - w * y) * r1 + 2.0 * (y * z + w * x) * r2 + (ww - xx - yy + zz) * r3
+                bx, by, bz = _rot(w, x, y, z, r1, r2, r3)
                 c = -2.0 / fp[P_MBIAS_TAU]
                 bmax = fp[P_MBIAS_MAX]
                 for j in range(3):
