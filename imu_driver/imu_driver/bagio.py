@@ -665,6 +665,21 @@ def _gather(u8: np.ndarray, start: np.ndarray, ln: np.ndarray) -> np.ndarray:
     return u8[np.arange(tot, dtype=np.int64) + np.repeat(start - out_off, ln)]
 
 
+def _define(op: int, buf, body: int, schemas: dict, channels: dict):
+    """Apply a Schema (0x03) or Channel (0x04) record at ``body``; returns its id, or None when a channel
+    id is redefined with another topic (the caller then leaves the file to the generic reader)."""
+    if op == 0x03:
+        (sid,) = struct.unpack_from("<H", buf, body)
+        schemas[sid] = _string(buf, body + 2)[0]
+        return sid
+    cid, sid = struct.unpack_from("<HH", buf, body)
+    topic = _string(buf, body + 4)[0]
+    if cid in channels and channels[cid][0] != topic:
+        return None
+    channels[cid] = (topic, schemas.get(sid, ""))
+    return cid
+
+
 def _collect_indexed(path, topics) -> dict[str, tuple[str, np.ndarray, _Packed]] | None:
     """Bulk read of a complete, indexed MCAP file without a Python step per message: every chunk's
     MessageIndex records give the message offsets, checked to tile the chunk's records exactly (op, channel
@@ -686,15 +701,9 @@ def _collect_indexed(path, topics) -> dict[str, tuple[str, np.ndarray, _Packed]]
         body, nxt = pos + 9, pos + 9 + length
         if nxt > end:
             return None
-        if op == 0x03:
-            (sid,) = struct.unpack_from("<H", data, body)
-            schemas[sid] = _string(data, body + 2)[0]
-        elif op == 0x04:
-            cid, sid = struct.unpack_from("<HH", data, body)
-            topic = _string(data, body + 4)[0]
-            if cid in channels and channels[cid][0] != topic:
+        if op in (0x03, 0x04):
+            if _define(op, data, body, schemas, channels) is None:
                 return None
-            channels[cid] = (topic, schemas.get(sid, ""))
         elif op == 0x05:
             return None  # a message outside chunks: leave it to the generic reader
         elif op == 0x06:
@@ -744,16 +753,12 @@ def _collect_indexed(path, topics) -> dict[str, tuple[str, np.ndarray, _Packed]]
                     gb = g0 + 9
                     if gb + glen > g1 or gop == 0x05:
                         return None
-                    if gop == 0x03:
-                        (sid,) = struct.unpack_from("<H", cd, gb)
-                        schemas[sid] = _string(cd, gb + 2)[0]
-                    elif gop == 0x04:
-                        c4, sid = struct.unpack_from("<HH", cd, gb)
-                        topic = _string(cd, gb + 4)[0]
-                        if c4 in channels and channels[c4][0] != topic:
+                    if gop in (0x03, 0x04):
+                        c4 = _define(gop, cd, gb, schemas, channels)
+                        if c4 is None:
                             return None
-                        channels[c4] = (topic, schemas.get(sid, ""))
-                        defined.setdefault(c4, g0)
+                        if gop == 0x04:
+                            defined.setdefault(c4, g0)
                     g0 = gb + glen
             if len(at):
                 rc = cu8[at[:, None] + 9 + np.arange(2)].copy().view("<u2")[:, 0]
