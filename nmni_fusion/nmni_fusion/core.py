@@ -192,6 +192,19 @@ class OrientationFilter:
         return int(self.nm[K.NM_CAL_OUTLIERS])
 
     @property
+    def hard_iron(self) -> dict:
+        """The 9D hard-iron tracker (:mod:`nmni_fusion.hardiron`): ``state`` ('clean', 'rejecting',
+        'compensating'), ``offset`` (sensor frame, the magnetometer's unit; zeros unless compensating),
+        ``rejecting_s`` (current rejection time), and the counters ``disturbances``, ``compensated``,
+        ``rejected`` (samples)."""
+        hi = K.state_views(self.st).hi
+        mode = int(round(float(hi.mode)))
+        return {"state": ("clean", "rejecting", "compensating")[min(max(mode, 0), 2)],
+                "offset": np.asarray(hi.b) * float(hi.ref_norm) if mode == 2 else np.zeros(3),
+                "rejecting_s": float(hi.t_rej), "disturbances": int(hi.n_events), "compensated": int(hi.n_comp),
+                "rejected": int(hi.n_rej)}
+
+    @property
     def gated_rate(self) -> np.ndarray:
         return self.nm[K.NM_G:K.NM_G + 3].copy()
 

@@ -39,6 +39,7 @@ from numba import njit
 
 from imu_driver.common.slot_records import record_view, slot_record
 
+from . import hardiron as HIK
 from . import magdist as MDK
 
 # ---- algorithm codes -----------------------------------------------------------------------------------
@@ -74,7 +75,8 @@ P_MD = 16         # improved 9D: magnetic-disturbance detector parameters (magdi
 P_FORM = P_MD + MDK.MDP_SIZE   # formulation: Madgwick 9D magnetometer gradient (MAG_*), Kalman process model (KF_*)
 P_MAG_INIT = P_FORM + 1   # improved 9D: 1 = average the first headings (gain max(k, 1/n), as VQF's kMagInit)
 P_CONFIRM = P_MAG_INIT + 1   # improved: consecutive moving samples that confirm a motion onset (≤ 1 = off)
-FP_SIZE = P_CONFIRM + 1
+P_HI = P_CONFIRM + 1     # improved 9D: hard-iron tracker parameters (hardiron.HIP_*)
+FP_SIZE = P_HI + HIK.HIP_SIZE
 
 
 def pack_improved(fp, imp) -> None:
@@ -96,6 +98,17 @@ def pack_improved(fp, imp) -> None:
     fp[P_MD + MDK.MDP_RECOVER_TIME] = imp.mag_recover_time
     fp[P_MD + MDK.MDP_CURRENT_TAU] = imp.mag_current_tau
     fp[P_MD + MDK.MDP_NEW_MIN_GYR] = math.radians(imp.mag_new_min_gyr)
+    fp[P_HI + HIK.HIP_ON] = 1.0 if imp.mag_hard_iron else 0.0
+    fp[P_HI + HIK.HIP_INIT_TIME] = imp.mag_hard_iron_init_time
+    fp[P_HI + HIK.HIP_NORM_TH] = imp.mag_hard_iron_norm_th
+    fp[P_HI + HIK.HIP_VERT_TH] = imp.mag_hard_iron_vert_th
+    fp[P_HI + HIK.HIP_MIN_TIME] = imp.mag_hard_iron_onset_time
+    fp[P_HI + HIK.HIP_OK_TIME] = imp.mag_hard_iron_ok_time
+    fp[P_HI + HIK.HIP_SIGMA] = imp.mag_hard_iron_sigma
+    fp[P_HI + HIK.HIP_OK_SIGMA] = imp.mag_hard_iron_ok_sigma
+    fp[P_HI + HIK.HIP_MAX_REJECT] = imp.mag_max_rejection_time
+    fp[P_HI + HIK.HIP_CONFIRM_TIME] = imp.mag_hard_iron_confirm_time
+    fp[P_HI + HIK.HIP_CONFIRM_COS] = math.cos(math.radians(imp.mag_hard_iron_confirm_tilt))
 
 
 # Madgwick 9D magnetometer gradient forms (fp[P_FORM])
@@ -220,7 +233,8 @@ S_BW = 44         # 44..49 improved: 2nd-order Butterworth low-pass state (s0, s
 S_BWC = 50        # 50..53 improved: Butterworth coefficients cache (dt, b0, a1, a2)
 S_MNORM = 56      # norm of the last magnetometer sample (sensor unit; step() normalises m)
 S_MD = 57         # 57..68 improved 9D: magnetic-disturbance detector state (magdist.MD_*)
-STATE_SIZE = S_MD + MDK.MD_SIZE + 1
+S_HI = S_MD + MDK.MD_SIZE + 1   # 70..99 improved 9D: hard-iron tracker state (hardiron.HI_*)
+STATE_SIZE = S_HI + HIK.HI_SIZE
 KF_SIZE = 6       # one Kalman axis [θ, b, P00, P01, P10, P11]
 
 
@@ -248,6 +262,7 @@ FILTER_STATE = slot_record([
     ("bw_coef", S_BWC, (4,)),      # improved: Butterworth coefficients cache (Δt, b0, a1, a2)
     ("m_norm", S_MNORM, ()),       # norm of the last magnetometer sample
     ("md", S_MD, MDK.MAG_STATE),   # improved 9D: magnetic-disturbance detector
+    ("hi", S_HI, HIK.HI_STATE),    # improved 9D: hard-iron tracker
 ], STATE_SIZE)
 
 
@@ -1030,12 +1045,35 @@ def _improved(s, n, fp, still, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc
                         v = min(max(v, -bmax), bmax)
                     s.b_motion[j] = v
         if use_mag and kmag > 0.0:
+            gn = math.sqrt(gx * gx + gy * gy + gz * gz)
+            hp = HIK.hi_params(fp, P_HI)
+            flag = HIK.USE_RAW
+            if hp.on:
+                # hard-iron tracking on the raw field, with the world vertical in the sensor frame from the tilt
+                # (v = R(q_g)ᵀ R(δ)ᵀ z, after this sample's tilt correction; the magnetometer never tilts δ)
+                vx, vy, vz = _rot(s.delta[0], -s.delta[1], -s.delta[2], -s.delta[3], 0.0, 0.0, 1.0)
+                vx, vy, vz = _rot(s.q_g[0], -s.q_g[1], -s.q_g[2], -s.q_g[3], vx, vy, vz)
+                mn = s.m_norm
+                flag, cx, cy, cz = HIK.hard_iron_step(s.hi, hp, mx * mn, my * mn, mz * mn, vx, vy, vz, dt)
+                if flag == HIK.USE_CORRECTED:
+                    cn = math.sqrt(cx * cx + cy * cy + cz * cz)
+                    if cn > 0.0:
+                        s.m_norm = cn
+                        mx = cx / cn
+                        my = cy / cn
+                        mz = cz / cn
+                    else:
+                        flag = HIK.REJECT
             # field in the world frame through the full estimate: m_E = R(δ) R(q_g) m
             ix, iy, iz = _rotate(s.q_g, mx, my, mz)
             wx, wy, wz = _rotate(s.delta, ix, iy, iz)
             # magnetic-disturbance detection on the world-frame field (norm, dip): the gain to use now
-            km = MDK.mag_gate(s.md, MDK.mag_params(fp, P_MD), math.sqrt(gx * gx + gy * gy + gz * gz),
-                              s.m_norm, -math.asin(min(max(wz, -1.0), 1.0)), kmag, dt)
+            km = MDK.mag_gate(s.md, MDK.mag_params(fp, P_MD), gn, s.m_norm, -math.asin(min(max(wz, -1.0), 1.0)),
+                              kmag, dt)
+            if flag == HIK.REJECT:
+                km = 0.0
+            elif flag == HIK.REJECT_TIMEOUT:
+                km = km / fp[P_MD + MDK.MDP_FACTOR]
             if wx * wx + wy * wy > 0.0 and km > 0.0:
                 psi = math.atan2(wx, wy)          # angle of the horizontal field east of north
                 kk = min(km * dt, 1.0)

@@ -32,6 +32,8 @@ from imu_driver.common.quaternion import (convert_world_frame, quat_conj, quat_f
                                           quat_normalize, quat_rotate, quat_to_rpy_scalar)
 from imu_driver.common.ros_node import DiagnosticsPublisher, SpecParameters, hardware_id, sensor_qos_kwargs
 
+from . import hardiron as HIK
+from . import kernels as K
 from .core import OrientationFilter, make_config, tf_rotation
 from .imu_tools_compat import ALL_ALIASES, COMPLEMENTARY_DEFAULTS, MADGWICK_DEFAULTS
 from .params import (ALGORITHM_SPECS, CommonParams, ComplementaryParams, ImprovedParams, KalmanParams,
@@ -436,6 +438,15 @@ class FusionNode(Node):
         kv["calibration_outliers"] = self.filter.calibration_outliers
         implausible, implausible_msg, pkv = self.plaus.status()
         kv.update(pkv)
+        hi = None
+        if npar.use_mag and self.filter.config.fp[K.P_IMPROVED] > 0.5 \
+                and self.filter.config.fp[K.P_HI + HIK.HIP_ON] > 0.5:
+            hi = self.filter.hard_iron
+            kv["mag_hard_iron_state"] = hi["state"]
+            kv["mag_offset_norm"] = float(np.linalg.norm(hi["offset"]))
+            kv["mag_disturbances"] = hi["disturbances"]
+            kv["mag_samples_compensated"] = hi["compensated"]
+            kv["mag_samples_rejected"] = hi["rejected"]
         ref = self._last_rx if self._last_rx is not None else self._start_wall
         if now - ref > npar.stale_timeout:
             level, msg = ERROR, ("no input on imu/data_raw" if self._last_rx is None
@@ -452,11 +463,17 @@ class FusionNode(Node):
             why = ", ".join(f"{k[8:]} {v}" for k, v in sorted(self.counts.items())
                             if k.startswith("skipped_") and v)
             level, msg = WARN, f"skipping bad samples ({self.counts['skipped']} so far: {why})"
+        elif hi is not None and hi["state"] == "rejecting":
+            level, msg = WARN, (f"magnetic disturbance: heading on the gyro for {hi['rejecting_s']:.1f} s "
+                                "(magnetometer rejected)")
         elif self.filter.calibrating:
             level, msg = OK, "calibrating gyro bias (keep still)"
         elif self.filter.calibration_outliers > 0 and self.filter.config.nmni:
             level, msg = OK, (f"ok (gyro bias calibration screened out {self.filter.calibration_outliers} "
                               f"outlier samples)")
+        elif hi is not None and hi["state"] == "compensating":
+            level, msg = OK, (f"ok (magnetometer offset of {np.linalg.norm(hi['offset']):.3g} compensated: a "
+                              "magnet moves with the sensor)")
         else:
             level, msg = OK, "ok"
         if self.params.notes:   # imu_tools parameters accepted but not reproduced exactly (e.g. zeta > 0)

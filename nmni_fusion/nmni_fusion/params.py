@@ -116,6 +116,35 @@ class ImprovedParams(ParamSpec):
                                             "reference) and pause the heading correction meanwhile "
                                             "(nmni_fusion.magdist, after VQF; off by default: no gain on BROAD "
                                             "under cross-validation)")
+    mag_hard_iron: bool = param(True, "improved 9D: track a magnetometer offset that moves with the sensor (a "
+                                      "magnet or iron part on it) once the field leaves its reference, and "
+                                      "correct the field with it (nmni_fusion.hardiron; samples are rejected "
+                                      "until the offset is known); an undisturbed field is never changed")
+    mag_hard_iron_init_time: float = param(1.0, "improved 9D: averaging time of the hard-iron tracker's reference "
+                                                "field norm and vertical component at start", unit="s", min=0.0,
+                                           max=1e3)
+    mag_hard_iron_norm_th: float = param(0.1, "improved 9D: relative field-norm band of an undisturbed field for "
+                                              "the hard-iron tracker", unit="1", min=0.0, max=10.0)
+    mag_hard_iron_vert_th: float = param(0.09, "improved 9D: band of the field's vertical component (relative to "
+                                               "the reference norm) of an undisturbed field for the hard-iron "
+                                               "tracker", unit="1", min=0.0, max=10.0)
+    mag_hard_iron_onset_time: float = param(0.1, "improved 9D: time out of the bands before the hard-iron tracker "
+                                                 "starts estimating an offset", unit="s", min=0.0, max=1e3)
+    mag_hard_iron_ok_time: float = param(0.5, "improved 9D: time in the bands before a (raw or offset-corrected) "
+                                              "field is used again", unit="s", min=0.0, max=1e3)
+    mag_hard_iron_confirm_time: float = param(2.0, "improved 9D: time the offset model must fit (field in the "
+                                                   "bands, innovations at the noise level) before the "
+                                                   "offset-corrected field is used", unit="s", min=0.0, max=1e3)
+    mag_hard_iron_confirm_tilt: float = param(45.0, "improved 9D: change of tilt over which the offset model must "
+                                                    "fit before the offset-corrected field is used (the offset is "
+                                                    "observed through tilt changes only)", unit="deg", min=0.0,
+                                              max=180.0)
+    mag_hard_iron_sigma: float = param(0.0225, "improved 9D: measurement noise of the field's vertical component "
+                                               "for the offset estimate (relative to the reference norm; 1 µT at "
+                                               "45 µT)", unit="1", min=1e-6, max=10.0)
+    mag_hard_iron_ok_sigma: float = param(0.0225, "improved 9D: horizontal uncertainty of the offset estimate "
+                                                  "below which the corrected field is used (relative to the "
+                                                  "reference norm)", unit="1", min=1e-6, max=10.0)
     mag_norm_th: float = param(0.1, "improved 9D: relative field-norm deviation that counts as disturbed",
                                unit="1", min=0.0, max=10.0)
     mag_dip_th: float = param(10.0, "improved 9D: field dip-angle deviation that counts as disturbed",

@@ -13,7 +13,7 @@ G = 9.81
 RATE = 100.0
 FIELD = np.array([0.0, 20.0, -40.0])  # µT, ENU (north, down-pointing vertical component)
 KW = dict(algorithm="mahony", nmni=True, variant="improved", improved_bias_samples=200, improved_window=100,
-          mag_tau=5.0)
+          mag_tau=5.0, mag_hard_iron=False)   # the detector alone (the hard-iron tracker: test_hardiron.py)
 T_ON, T_OFF = 60.0, 80.0
 
 

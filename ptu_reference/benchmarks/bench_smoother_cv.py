@@ -1,6 +1,6 @@
 """Cross-validation of the issue-15 settings on BROAD, with VQF and offlineVQF in the same run (prints tables).
 
-    .venv/bin/python ptu_reference/benchmarks/bench_smoother_cv.py [--data DIR] [--part causal,smoother,lead,mag]
+    .venv/bin/python ptu_reference/benchmarks/bench_smoother_cv.py [--data DIR] [--part causal,smoother,lead,hardiron,mag]
 
 * ``causal``: the causal improved defaults.  6D Madgwick: motion_bias_tau × motion_confirm_samples; 9D Mahony:
   mag_tau × magnetic-disturbance rejection (off, or on with mag_norm_th).  Selection by mean total RMSE under the
@@ -11,6 +11,9 @@
 * ``smoother``: nmni_madgwick_smoother (``nmni_fusion.smoother``) over the grid gyr_advance × β; selection by
   mean 6D inclination RMSE, 6D total RMSE and 9D total RMSE on the training trials.
 * ``lead``: the causal improved variants' ``output_lead`` (0 … 1 sample), Madgwick 6D and Mahony 9D.
+* ``hardiron``: improved NMNI-Mahony/Madgwick 9D with the hard-iron tracker (``nmni_fusion.hardiron``) off, or on
+  over mag_hard_iron_vert_th × mag_hard_iron_confirm_time, for mag_tau 12/16/20 s; selection by mean 9D total
+  RMSE, unconstrained and constrained.
 * ``mag``: improved NMNI-Madgwick/Mahony 9D with the magnetic-disturbance rejection (``nmni_fusion.magdist``)
   over mag_tau × mag_norm_th × mag_current_tau, plus rejection off; selection by mean 9D total RMSE.
 
@@ -196,6 +199,33 @@ def main(argv=None) -> int:
         groups_table("per group, mahony 9d total_rmse_deg (rejection off)", r["loto_per_trial"], "total_rmse_deg",
                      "9d")
         out["causal/mahony/9d/total_rmse_deg/rejection_off"] = r["loto"][0]
+    if "hardiron" in parts:
+        # the hard-iron tracker (nmni_fusion.hardiron): off vs on over its two band/confirmation settings, for
+        # the heading time constants the causal part considers
+        print("\n## hard-iron tracking CV (9D total RMSE)")
+        for alg, base in (("mahony", {}), ("madgwick", dict(beta=0.02))):
+            per = {}
+            for tau in (12.0, 16.0, 20.0):
+                per[f"off, mag_tau={tau:g}"] = [trial_metrics(estimate(
+                    t.gyr, t.acc, t.mag, t.rate, algorithm=alg, nmni=True, variant="improved", mag_tau=tau,
+                    mag_hard_iron=False, **base), t, "9d")["total_rmse_deg"] for t in trials]
+                for vth, ct in itertools.product((0.07, 0.09, 0.12), (1.0, 2.0)):
+                    per[f"on, mag_tau={tau:g}, vert_th={vth:g}, confirm={ct:g}"] = [trial_metrics(estimate(
+                        t.gyr, t.acc, t.mag, t.rate, algorithm=alg, nmni=True, variant="improved", mag_tau=tau,
+                        mag_hard_iron=True, mag_hard_iron_vert_th=vth, mag_hard_iron_confirm_time=ct, **base), t,
+                        "9d")["total_rmse_deg"] for t in trials]
+            r = report(f"improved NMNI-{alg} 9D, hard-iron tracking", per, "total_rmse_deg", "9d")
+            groups_table(f"per group, {alg} 9d total (hard-iron CV)", r["loto_per_trial"], "total_rmse_deg", "9d")
+            out[f"hardiron/{alg}"] = r["loto"][0]
+            r = report(f"improved NMNI-{alg} 9D, hard-iron tracking (constrained)", per, "total_rmse_deg", "9d",
+                       constrained=True)
+            groups_table(f"per group, {alg} 9d total (hard-iron CV, constrained)", r["loto_per_trial"],
+                         "total_rmse_deg", "9d")
+            out[f"hardiron/{alg}/constrained"] = r["loto"][0]
+            # every configuration's in-sample mean, for the record
+            print("\n| configuration | mean 9D total [°] |\n|---|---:|")
+            for c, v in per.items():
+                print(f"| {c} | {np.mean(v):.3f} |")
     if "mag" in parts:
         print(f"\n## magnetic-disturbance rejection CV (9D total RMSE)")
         for alg, base in (("madgwick", dict(beta=0.02)), ("mahony", {})):
