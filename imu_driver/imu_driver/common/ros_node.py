@@ -285,14 +285,20 @@ class DiagnosticsPublisher:
 
 
 def _clock_status(node: Node) -> list:
-    """A WARN status while the node runs on sim time and no /clock has arrived (its ROS clock reads zero)."""
+    """The ``clock`` status of a node on sim time: WARN while no /clock has arrived (its ROS clock reads zero),
+    then OK.  Published on every report while ``use_sim_time`` is true, never dropped: a status that vanished
+    after its WARN would stay WARN in every consumer that keeps the last level per status name (the
+    suite-bringup status line showed ``diag WARN <node> +N`` for the whole run, N = the nodes whose first
+    heartbeat came before the first /clock, a start-up race that depends on how fast the nodes are created)."""
     try:
         sim = bool(node.get_parameter("use_sim_time").value)
     except Exception:  # parameter not declared (never in rclpy >= Humble)
         return []
-    if sim and node.get_clock().now().nanoseconds == 0:
+    if not sim:
+        return []
+    if node.get_clock().now().nanoseconds == 0:
         return [("clock", WARN, "use_sim_time is true but no /clock received: node time is stopped", {})]
-    return []
+    return [("clock", OK, "sim time from /clock", {})]
 def publish_static_mount(node: Node, frame_id: str, mount):
     """Publish ``mount`` (:class:`~imu_driver.common.mount.MountParams`) once on ``/tf_static`` as
     ``mount_parent_frame_id -> frame_id`` (reliable, transient local, depth 1: tf2_ros' static broadcaster QoS).
