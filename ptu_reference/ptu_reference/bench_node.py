@@ -74,6 +74,8 @@ class BenchNode(Node):
             depth=10, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST))
         self.published = 0
         self.lagging = False
+        self._lag_seen = False           # back-pressure hit since the last status report (see _status)
+        self._report_prev: tuple[float, int] | None = None   # (wall s, sim ns) at the last status report
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._restart()
         self.timer = self.create_timer(self.core.bench.tick_s, self._tick, clock=self._steady)
@@ -137,6 +139,7 @@ class BenchNode(Node):
         lag = target - self.core.sim_time_ns()
         self.lagging = len(idx) == b.max_samples_per_tick and lag > 0.5e9 * b.real_time_factor
         if self.lagging:
+            self._lag_seen = True
             self._t0_wall = now
             self._sim_at_t0 = self.core.sim_time_ns()
 
@@ -149,11 +152,21 @@ class BenchNode(Node):
             msg = "waiting to start"
         if c.finished:
             msg = "profile finished"
-        if self.lagging:
+        # sticky between reports: the back-pressure re-anchors at once, so the tick-level flag was set for one
+        # tick per re-anchoring and a 1 Hz report mostly missed it (OK while playing at x0.6 of x2)
+        lagged = self.lagging or self._lag_seen
+        self._lag_seen = False
+        if lagged:
             level, msg = WARN, "cannot keep the requested real-time factor"
+        now, sim_ns = time.monotonic(), c.sim_time_ns()
+        achieved = float("nan")
+        if self._report_prev is not None and now > self._report_prev[0]:
+            achieved = (sim_ns - self._report_prev[1]) * 1e-9 / (now - self._report_prev[0])
+        self._report_prev = (now, sim_ns)
         return [("", level, msg, {"profile": c.profile.profile, "sim_time_s": self.sim_time_s,
                                   "samples": self.published, "profile_samples": c.n,
                                   "real_time_factor": c.bench.real_time_factor,
+                                  "achieved_real_time_factor": achieved,
                                   "unknown_parameters": len(self.params.unknown)})]
 
 
