@@ -37,6 +37,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from imu_driver.common.numba_cache import purge_if_changed
 from imu_driver.common.slot_records import record_view, slot_record
 
 from . import hardiron as HIK
@@ -1235,3 +1236,7 @@ def rotate_frame(fq, out):
         out[i, 1] = a0 * b1 + a1 * b0 + a2 * b3 - a3 * b2
         out[i, 2] = a0 * b2 - a1 * b3 + a2 * b0 + a3 * b1
         out[i, 3] = a0 * b3 + a1 * b2 - a2 * b1 + a3 * b0
+
+
+# numba keys this module's cache on this file only: recompile when the compiled helpers it uses change
+purge_if_changed(run_batch, [HIK.__file__, MDK.__file__])
