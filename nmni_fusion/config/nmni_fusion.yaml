@@ -83,6 +83,26 @@
     mag_init_average: true
     # improved 9D: detect magnetic disturbances (field norm / dip off the reference) and pause the heading correction meanwhile (nmni_fusion.magdist, after VQF; off by default: no gain on BROAD under cross-validation); any
     mag_dist_rejection: false
+    # improved 9D: track a magnetometer offset that moves with the sensor (a magnet or iron part on it) once the field leaves its reference, and correct the field with it (nmni_fusion.hardiron; samples are rejected until the offset is known); an undisturbed field is never changed; any
+    mag_hard_iron: true
+    # improved 9D: averaging time of the hard-iron tracker's reference field norm and vertical component at start [s]; [0, 1000]
+    mag_hard_iron_init_time: 1.0
+    # improved 9D: relative field-norm band of an undisturbed field for the hard-iron tracker [1]; [0, 10]
+    mag_hard_iron_norm_th: 0.1
+    # improved 9D: band of the field's vertical component (relative to the reference norm) of an undisturbed field for the hard-iron tracker [1]; [0, 10]
+    mag_hard_iron_vert_th: 0.09
+    # improved 9D: time out of the bands before the hard-iron tracker starts estimating an offset [s]; [0, 1000]
+    mag_hard_iron_onset_time: 0.1
+    # improved 9D: time in the bands before a (raw or offset-corrected) field is used again [s]; [0, 1000]
+    mag_hard_iron_ok_time: 0.5
+    # improved 9D: time the offset model must fit (field in the bands, innovations at the noise level) before the offset-corrected field is used [s]; [0, 1000]
+    mag_hard_iron_confirm_time: 2.0
+    # improved 9D: change of tilt over which the offset model must fit before the offset-corrected field is used (the offset is observed through tilt changes only) [deg]; [0, 180]
+    mag_hard_iron_confirm_tilt: 45.0
+    # improved 9D: measurement noise of the field's vertical component for the offset estimate (relative to the reference norm; 1 µT at 45 µT) [1]; [1e-06, 10]
+    mag_hard_iron_sigma: 0.0225
+    # improved 9D: horizontal uncertainty of the offset estimate below which the corrected field is used (relative to the reference norm) [1]; [1e-06, 10]
+    mag_hard_iron_ok_sigma: 0.0225
     # improved 9D: relative field-norm deviation that counts as disturbed [1]; [0, 10]
     mag_norm_th: 0.1
     # improved 9D: field dip-angle deviation that counts as disturbed [deg]; [0, 180]
