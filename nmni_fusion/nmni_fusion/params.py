@@ -112,10 +112,11 @@ class ImprovedParams(ParamSpec):
     mag_init_average: bool = param(True, "improved 9D: average the first magnetometer headings (correction gain "
                                          "1, 1/2, 1/3 ... until it falls below the regular gain, as VQF's "
                                          "kMagInit) instead of taking the first sample's heading")
-    mag_dist_rejection: bool = param(False, "improved 9D: detect magnetic disturbances (field norm / dip off the "
-                                            "reference) and pause the heading correction meanwhile "
-                                            "(nmni_fusion.magdist, after VQF; off by default: no gain on BROAD "
-                                            "under cross-validation)")
+    mag_dist_rejection: bool = param(True, "improved 9D: detect magnetic disturbances (field norm / dip off the "
+                                           "reference, after the hard-iron correction) and pause the heading "
+                                           "correction meanwhile (nmni_fusion.magdist, after VQF; on since the "
+                                           "hard-iron tracker: BROAD 9D LOTO 1.515° -> 1.495°, chosen in 16 of "
+                                           "16 folds)")
     mag_hard_iron: bool = param(True, "improved 9D: track a magnetometer offset that moves with the sensor (a "
                                       "magnet or iron part on it) once the field leaves its reference, and "
                                       "correct the field with it (nmni_fusion.hardiron; samples are rejected "

@@ -16,7 +16,7 @@ RATE = 100.0
 FIELD = np.array([0.0, 20.0, -40.0])   # µT, ENU
 OFFSET = np.array([-4.0, 6.0, 25.0])   # µT, sensor frame: the attached magnet
 KW = dict(algorithm="mahony", nmni=True, variant="improved", improved_bias_samples=200, improved_window=100,
-          mag_tau=5.0)
+          mag_tau=5.0, mag_dist_rejection=False)   # the tracker alone (with magdist: the last assertion below)
 T_ON, T_OFF = 40.0, 90.0
 
 
@@ -64,7 +64,7 @@ def test_attached_magnet_is_estimated_and_removed():
         b[k] = hi.b * hi.ref_norm
     e_hi = heading_err_deg(qe, q)
     e_off = heading_err_deg(estimate(gyr, acc, mag, RATE, mag_hard_iron=False, **KW), q)
-    e_rej = heading_err_deg(estimate(gyr, acc, mag, RATE, mag_hard_iron=False, mag_dist_rejection=True, **KW), q)
+    e_rej = heading_err_deg(estimate(gyr, acc, mag, RATE, **dict(KW, mag_hard_iron=False, mag_dist_rejection=True)), q)
     before = (t > 20.0) & (t < T_ON)
     settled = on & (t > T_ON + 10.0)
     after = t > T_OFF + 10.0
@@ -84,6 +84,10 @@ def test_attached_magnet_is_estimated_and_removed():
     assert np.abs(b[after]).max() < 1.0, np.abs(b[after]).max()
     late = t > T_OFF + 30.0
     assert (mode[late] == 0).all() and np.all(b[late] == 0.0)
+    # the shipped default: the tracker in front of magdist's rejection -- the same result through the disturbance
+    kw = dict(KW, mag_dist_rejection=True)
+    e_def = heading_err_deg(estimate(gyr, acc, mag, RATE, **kw), q)
+    assert e_def[before].max() < 2.0 and e_def[settled].max() < 2.0 and e_def[after].max() < 2.0
 
 
 def test_undisturbed_recording_is_not_changed():

@@ -187,3 +187,26 @@ def test_fusion_node_9d_latest_mag_and_reverse_tf():
         ex.shutdown()
         node.destroy_node()
         feeder.destroy_node()
+
+
+def test_fusion_node_reports_the_hard_iron_tracker():
+    """9D improved: a magnet appearing on the resting sensor makes the tracker reject the field (WARN naming the
+    disturbance, counters in the values); the node path is the filter core, so the samples go through it
+    directly (the DDS path is covered above)."""
+    with ros_context() as ctx:
+        node = FusionNode("nmni_hi", context=ctx, parameter_overrides=[
+            Parameter("algorithm", value="mahony"), Parameter("use_mag", value=True),
+            Parameter("variant", value="improved"), Parameter("improved_bias_samples", value=200),
+            Parameter("improved_window", value=100)])
+        g = np.zeros(3)
+        a = np.array([0.0, 0.0, 9.81])
+        field = np.array([0.0, 20e-6, -40e-6])              # T, sensor = world at rest
+        rng = np.random.default_rng(2)
+        for k in range(800):
+            m = field + rng.normal(0, 2e-7, 3) + (np.array([0.0, 0.0, 15e-6]) if k >= 600 else 0.0)
+            node.filter.update(g + rng.normal(0, 1e-3, 3), a, m, 0.01)
+        level, text, kv = node._status()[0][1:]
+        assert kv["mag_hard_iron_state"] == "rejecting" and kv["mag_disturbances"] == 1
+        assert kv["mag_samples_rejected"] > 150 and kv["mag_samples_compensated"] == 0
+        assert level == 1 and text.startswith("magnetic disturbance: heading on the gyro"), text
+        node.destroy_node()
