@@ -41,8 +41,13 @@ How (unit-free: every field quantity is divided by the reference norm F):
   reference, and the heading would then be lost when it ends.  A permanent change is handled by the rejection
   limit above (the heading follows the new field at the reduced gain).
 
-Measured on BROAD (README, issue 15): 9D improved Mahony 1.683° → 1.518° total RMSE; trial 33 (2 cm attached
-magnet) 3.66° → 0.97°; the ten undisturbed trials are bit-identical (the field never leaves the clean band).
+Measured on BROAD (README, issue 15): 9D improved Mahony 1.683° → 1.515° total RMSE (1.495° with ``magdist``'s
+rejection behind it, the default); trial 33 (2 cm attached magnet) 3.66° → 0.87°; the ten undisturbed trials are
+unchanged to every printed digit (the field never leaves the clean band).
+
+Limits: the offset must be constant in the sensor frame while it is tracked (a magnet *on* the sensor; a soft-iron
+distortion is not modelled); it is observed only through changes of tilt; an offset already present when the
+filter starts is part of the reference (calibrate the magnetometer: ``imu-calibrate mag``).
 
 State block (``st[o:o+HI_SIZE]``): read as the record :data:`HI_STATE` (``hi.b``, ``hi.P``, ``hi.mode`` ...).
 Parameter block (``fp[p:p+HIP_SIZE]``): decoded by :func:`hi_params` into :class:`HardIronP`.
