@@ -272,7 +272,8 @@ def test_device_restart_reconfigured_and_reader_restart(rig):
     boots = r.reader.counts["configured"]
     r.start_device(sample=(7.0, 8.0))
     assert wait(lambda: r.reader.counts["configured"] > boots, 3.0)
-    assert r.dev.node.sdo[IDX.RESOLUTION].raw == 1 and r.dev.state == "OPERATIONAL"
+    # the reader counts "configured" right after sending NMT start; the device applies it when the frame arrives
+    assert r.dev.node.sdo[IDX.RESOLUTION].raw == 1 and wait(lambda: r.dev.state == "OPERATIONAL")
     assert send_and_get(r, 7.123, 8.456) == pytest.approx((7.123, 8.456))
     # NMT reset by another master: boot-up, pre-operational -> the reader starts it again
     r.raw_bus().send(can.Message(arbitration_id=0, data=[0x81, 5], is_extended_id=False))
