@@ -41,6 +41,21 @@ def heading_err_deg(qe, qr):
     return np.degrees(np.abs(2.0 * np.arctan2(d[:, 3], d[:, 0])))
 
 
+def run_per_sample(gyr, acc, mag, dt=1.0 / RATE, **kw):
+    """The per-sample path; returns the filter's tracker record (a view of its state), the orientations, the
+    tracker mode and the offset estimate (sensor unit) after every sample."""
+    f = OrientationFilter(**dict(KW, **kw))
+    hi = K.state_views(f.st).hi
+    n = len(gyr)
+    qe, mode, b = np.empty((n, 4)), np.empty(n), np.empty((n, 3))
+    for k in range(n):
+        f.update(gyr[k], acc[k], mag[k], dt)
+        qe[k] = f.q
+        mode[k] = hi.mode
+        b[k] = hi.b * hi.ref_norm
+    return hi, qe, mode, b
+
+
 def attached_scene(n=14000):
     t, gyr, acc, q, rng = motion(n)
     mag = quat_rotate(quat_conj(q), np.tile(FIELD, (n, 1))) + rng.normal(0, 0.3, (n, 3))
@@ -51,17 +66,7 @@ def attached_scene(n=14000):
 
 def test_attached_magnet_is_estimated_and_removed():
     t, gyr, acc, mag, q, on = attached_scene()
-    f = OrientationFilter(**KW)
-    hi = K.state_views(f.st).hi            # the tracker's record (a view of f.st)
-    n = len(t)
-    qe = np.empty((n, 4))
-    mode = np.empty(n)
-    b = np.empty((n, 3))
-    for k in range(n):
-        f.update(gyr[k], acc[k], mag[k], 1.0 / RATE)
-        qe[k] = f.q
-        mode[k] = hi.mode
-        b[k] = hi.b * hi.ref_norm
+    hi, qe, mode, b = run_per_sample(gyr, acc, mag)
     e_hi = heading_err_deg(qe, q)
     e_off = heading_err_deg(estimate(gyr, acc, mag, RATE, mag_hard_iron=False, **KW), q)
     e_rej = heading_err_deg(estimate(gyr, acc, mag, RATE, **dict(KW, mag_hard_iron=False, mag_dist_rejection=True)), q)
@@ -133,14 +138,7 @@ def test_permanently_changed_field_is_followed_after_the_rejection_limit():
     field[t >= T_ON] = new
     mag = quat_rotate(quat_conj(q), field) + rng.normal(0, 0.3, (n, 3))
     limit = 20.0
-    f = OrientationFilter(mag_max_rejection_time=limit, **KW)
-    hi = K.state_views(f.st).hi
-    mode = np.empty(n)
-    qe = np.empty((n, 4))
-    for k in range(n):
-        f.update(gyr[k], acc[k], mag[k], 1.0 / RATE)
-        mode[k] = hi.mode
-        qe[k] = f.q
+    hi, qe, mode, _ = run_per_sample(gyr, acc, mag, mag_max_rejection_time=limit)
     e_old = heading_err_deg(qe, q)                         # against the old north (the truth's frame)
     window = (t > T_ON + 1.0) & (t < T_ON + limit)
     # rejected (a few samples may pass where the tilt happens to move on a cone that an offset explains too)
@@ -168,12 +166,7 @@ def test_rejection_is_bounded_in_time():
     t_on, limit = 20.0, 15.0
     mag[t >= t_on] += np.array([12.0, 0.0, 10.0])
     gyr = w + rng.normal(0, 0.001, (n, 3))
-    f = OrientationFilter(mag_max_rejection_time=limit, **KW)
-    hi = K.state_views(f.st).hi
-    qa = np.empty((n, 4))
-    for k in range(n):
-        f.update(gyr[k], acc[k], mag[k], dt)
-        qa[k] = f.q
+    hi, qa, _, _ = run_per_sample(gyr, acc, mag, dt, mag_max_rejection_time=limit)
     assert hi.n_events == 1 and hi.n_comp == 0 and hi.t_rej > limit
     qb = estimate(gyr, acc, mag, RATE, mag_max_rejection_time=1e5, **KW)
     same = t < t_on + limit - 0.5
