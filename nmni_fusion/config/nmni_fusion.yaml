@@ -93,7 +93,7 @@
     mag_hard_iron_vert_th: 0.09
     # improved 9D: time out of the bands before the hard-iron tracker starts estimating an offset [s]; [0, 1000]
     mag_hard_iron_onset_time: 0.1
-    # improved 9D: time in the bands before a (raw or offset-corrected) field is used again [s]; [0, 1000]
+    # improved 9D: time the raw field must be back in the bands during a disturbance before it is used again (the magnet removed) [s]; [0, 1000]
     mag_hard_iron_ok_time: 0.5
     # improved 9D: time the offset model must fit (field in the bands, innovations at the noise level) before the offset-corrected field is used [s]; [0, 1000]
     mag_hard_iron_confirm_time: 2.0

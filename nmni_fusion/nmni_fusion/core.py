@@ -12,6 +12,7 @@ import numpy as np
 from imu_driver.common.params import ParamError
 from imu_driver.common.quaternion import quat_conj, quat_mul, quat_mul_scalar, quat_to_rpy, world_frame_quat
 
+from . import hardiron as HIK
 from . import kernels as K
 from .params import (ALGORITHM_SPECS, ALGORITHMS, CommonParams, ImprovedParams, NmniParams, check_kw)
 
@@ -192,11 +193,14 @@ class OrientationFilter:
         return int(self.nm[K.NM_CAL_OUTLIERS])
 
     @property
-    def hard_iron(self) -> dict:
-        """The 9D hard-iron tracker (:mod:`nmni_fusion.hardiron`): ``state`` ('clean', 'rejecting',
-        'compensating'), ``offset`` (sensor frame, the magnetometer's unit; zeros unless compensating),
-        ``rejecting_s`` (current rejection time), and the counters ``disturbances``, ``compensated``,
-        ``rejected`` (samples)."""
+    def hard_iron(self) -> dict | None:
+        """The 9D hard-iron tracker (:mod:`nmni_fusion.hardiron`), None unless this filter runs it (improved
+        variant with ``mag_hard_iron``): ``state`` ('clean', 'rejecting', 'compensating'), ``offset`` (sensor
+        frame, the magnetometer's unit; zeros unless compensating), ``rejecting_s`` (current rejection time), and
+        the counters ``disturbances``, ``compensated``, ``rejected`` (samples)."""
+        fp = self.config.fp
+        if not (fp[K.P_IMPROVED] > 0.5 and fp[K.P_HI + HIK.HIP_ON] > 0.5):
+            return None
         hi = K.state_views(self.st).hi
         mode = int(round(float(hi.mode)))
         return {"state": ("clean", "rejecting", "compensating")[min(max(mode, 0), 2)],

@@ -49,7 +49,7 @@ Limits: the offset must be constant in the sensor frame while it is tracked (a m
 distortion is not modelled); it is observed only through changes of tilt; an offset already present when the
 filter starts is part of the reference (calibrate the magnetometer: ``imu-calibrate mag``).
 
-State block (``st[o:o+HI_SIZE]``): read as the record :data:`HI_STATE` (``hi.b``, ``hi.P``, ``hi.mode`` ...).
+State block (``st[S_HI:S_HI+HI_SIZE]``): the record :data:`HI_STATE` (``hi.b``, ``hi.P``, ``hi.mode`` ...).
 Parameter block (``fp[p:p+HIP_SIZE]``): decoded by :func:`hi_params` into :class:`HardIronP`.
 """
 from __future__ import annotations
@@ -59,7 +59,7 @@ from typing import NamedTuple
 
 from numba import njit
 
-from imu_driver.common.slot_records import record_view, slot_record
+from imu_driver.common.slot_records import slot_record
 
 # state offsets
 HI_REF_NORM = 0      # reference norm F (sensor unit); 0 = not yet initialised
@@ -113,7 +113,8 @@ NIS_OK = 2.0
 # what hard_iron_step tells the caller
 USE_RAW, REJECT, USE_CORRECTED, REJECT_TIMEOUT = 0, 1, 2, 3
 
-#: The state block as a record (:func:`hi_state`).
+#: The state block as a record, nested in ``kernels.FILTER_STATE`` as ``s.hi`` (Python side:
+#: ``kernels.state_views(st).hi``).
 HI_STATE = slot_record([
     ("ref_norm", HI_REF_NORM, ()),
     ("ref_vert", HI_REF_VERT, ()),
@@ -144,23 +145,12 @@ class HardIronP(NamedTuple):
     norm_th: float       # relative norm band of a clean field
     vert_th: float       # vertical-component band of a clean field (units of F)
     min_time: float      # s: failed test before a disturbance starts
-    ok_time: float       # s: passed test before a field (raw or corrected) is used again
+    ok_time: float       # s: raw field back in the bands (during a disturbance) before it is used again
     sigma: float         # measurement σ of m·v (units of F)
     ok_sigma: float      # horizontal σ of b below which the corrected field may be used (units of F)
     max_reject: float    # s: longest rejection without a break (then REJECT_TIMEOUT)
     confirm_time: float  # s: the offset model must fit this long before the corrected field is used
     confirm_cos: float   # ... while the tilt changes by at least acos(confirm_cos)
-
-
-@njit(cache=True, inline="always")
-def hi_state(b):
-    """The state block ``b`` (length HI_SIZE) as a :data:`HI_STATE` record (a view)."""
-    return b.view(HI_STATE)[0]
-
-
-def hi_views(b):
-    """Python side: the state block as a ``numpy.record`` (``b``, ``P``, ``mode`` ...), same memory."""
-    return record_view(b, HI_STATE)
 
 
 @njit(cache=True, inline="always")

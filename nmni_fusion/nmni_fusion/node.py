@@ -32,8 +32,6 @@ from imu_driver.common.quaternion import (convert_world_frame, quat_conj, quat_f
                                           quat_normalize, quat_rotate, quat_to_rpy_scalar)
 from imu_driver.common.ros_node import DiagnosticsPublisher, SpecParameters, hardware_id, sensor_qos_kwargs
 
-from . import hardiron as HIK
-from . import kernels as K
 from .core import OrientationFilter, make_config, tf_rotation
 from .imu_tools_compat import ALL_ALIASES, COMPLEMENTARY_DEFAULTS, MADGWICK_DEFAULTS
 from .params import (ALGORITHM_SPECS, CommonParams, ComplementaryParams, ImprovedParams, KalmanParams,
@@ -438,10 +436,8 @@ class FusionNode(Node):
         kv["calibration_outliers"] = self.filter.calibration_outliers
         implausible, implausible_msg, pkv = self.plaus.status()
         kv.update(pkv)
-        hi = None
-        if npar.use_mag and self.filter.config.fp[K.P_IMPROVED] > 0.5 \
-                and self.filter.config.fp[K.P_HI + HIK.HIP_ON] > 0.5:
-            hi = self.filter.hard_iron
+        hi = self.filter.hard_iron if npar.use_mag else None
+        if hi is not None:
             kv["mag_hard_iron_state"] = hi["state"]
             kv["mag_offset_norm"] = float(np.linalg.norm(hi["offset"]))
             kv["mag_disturbances"] = hi["disturbances"]

@@ -131,8 +131,9 @@ class ImprovedParams(ParamSpec):
                                                "tracker", unit="1", min=0.0, max=10.0)
     mag_hard_iron_onset_time: float = param(0.1, "improved 9D: time out of the bands before the hard-iron tracker "
                                                  "starts estimating an offset", unit="s", min=0.0, max=1e3)
-    mag_hard_iron_ok_time: float = param(0.5, "improved 9D: time in the bands before a (raw or offset-corrected) "
-                                              "field is used again", unit="s", min=0.0, max=1e3)
+    mag_hard_iron_ok_time: float = param(0.5, "improved 9D: time the raw field must be back in the bands during a "
+                                              "disturbance before it is used again (the magnet removed)",
+                                         unit="s", min=0.0, max=1e3)
     mag_hard_iron_confirm_time: float = param(2.0, "improved 9D: time the offset model must fit (field in the "
                                                    "bands, innovations at the noise level) before the "
                                                    "offset-corrected field is used", unit="s", min=0.0, max=1e3)
