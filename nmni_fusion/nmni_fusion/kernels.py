@@ -77,7 +77,10 @@ P_FORM = P_MD + MDK.MDP_SIZE   # formulation: Madgwick 9D magnetometer gradient 
 P_MAG_INIT = P_FORM + 1   # improved 9D: 1 = average the first headings (gain max(k, 1/n), as VQF's kMagInit)
 P_CONFIRM = P_MAG_INIT + 1   # improved: consecutive moving samples that confirm a motion onset (≤ 1 = off)
 P_HI = P_CONFIRM + 1     # improved 9D: hard-iron tracker parameters (hardiron.HIP_*)
-FP_SIZE = P_HI + HIK.HIP_SIZE
+P_MAG_K_CLEAN = P_HI + HIK.HIP_SIZE   # improved 9D: heading gain 1/mag_tau_clean of a clean field (0 = off)
+P_MAG_CLEAN_T = P_MAG_K_CLEAN + 1      # improved 9D: clean time before P_MAG_K_CLEAN applies (s)
+P_MAG_CLEAN_BAND = P_MAG_CLEAN_T + 1   # improved 9D: fraction of the disturbance bands of a clean field
+FP_SIZE = P_MAG_CLEAN_BAND + 1
 
 
 def pack_improved(fp, imp) -> None:
@@ -87,6 +90,9 @@ def pack_improved(fp, imp) -> None:
     fp[P_ACC_ORDER] = imp.acc_lowpass_order
     fp[P_LEAD] = imp.output_lead
     fp[P_MAG_INIT] = 1.0 if imp.mag_init_average else 0.0
+    fp[P_MAG_K_CLEAN] = 1.0 / imp.mag_tau_clean if imp.mag_tau_clean > 0.0 else 0.0
+    fp[P_MAG_CLEAN_T] = imp.mag_clean_time
+    fp[P_MAG_CLEAN_BAND] = imp.mag_clean_band
     fp[P_MD + MDK.MDP_ON] = 1.0 if imp.mag_dist_rejection else 0.0
     fp[P_MD + MDK.MDP_NORM_TH] = imp.mag_norm_th
     fp[P_MD + MDK.MDP_DIP_TH] = math.radians(imp.mag_dip_th)
@@ -232,6 +238,7 @@ S_MB = 40         # 40..42 improved: in-motion bias estimate (subtracted from th
 S_MKI = 43        # improved 9D: initial heading gain k_init (1, 1/2, 1/3 ...; 0 = regular gain only)
 S_BW = 44         # 44..49 improved: 2nd-order Butterworth low-pass state (s0, s1) per axis
 S_BWC = 50        # 50..53 improved: Butterworth coefficients cache (dt, b0, a1, a2)
+S_MHOLD = 54      # improved 9D: time left before the clean-field heading gain applies again (s)
 S_MNORM = 56      # norm of the last magnetometer sample (sensor unit; step() normalises m)
 S_MD = 57         # 57..68 improved 9D: magnetic-disturbance detector state (magdist.MD_*)
 S_HI = S_MD + MDK.MD_SIZE + 1   # 70..99 improved 9D: hard-iron tracker state (hardiron.HI_*)
@@ -261,6 +268,7 @@ FILTER_STATE = slot_record([
     ("mag_init_k", S_MKI, ()),     # improved 9D: initial heading gain k_init (1, 1/2, 1/3 ...; 0 = regular)
     ("bw", S_BW, (3, 2)),          # improved: Butterworth state (s0, s1) per axis
     ("bw_coef", S_BWC, (4,)),      # improved: Butterworth coefficients cache (Δt, b0, a1, a2)
+    ("mag_hold", S_MHOLD, ()),     # improved 9D: time left before the clean-field heading gain applies (s)
     ("m_norm", S_MNORM, ()),       # norm of the last magnetometer sample
     ("md", S_MD, MDK.MAG_STATE),   # improved 9D: magnetic-disturbance detector
     ("hi", S_HI, HIK.HI_STATE),    # improved 9D: hard-iron tracker
@@ -1075,6 +1083,22 @@ def _improved(s, n, fp, still, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc
                 km = 0.0
             elif flag == HIK.REJECT_TIMEOUT:
                 km = km / fp[P_MD + MDK.MDP_FACTOR]
+            kc = fp[P_MAG_K_CLEAN]
+            if kc > 0.0:
+                # a field that has stayed clean for mag_clean_time (no disturbance, no hard-iron activity, the
+                # detector's low-passed norm and dip within mag_clean_band of its bands) is followed at the faster
+                # clean-field gain; anything else restarts the hold
+                md = s.md
+                bf = fp[P_MAG_CLEAN_BAND]
+                near = md.ref_norm > 0.0 and (
+                    abs(md.lp_norm - md.ref_norm) > bf * fp[P_MD + MDK.MDP_NORM_TH] * md.ref_norm
+                    or abs(md.lp_dip - md.ref_dip) > bf * fp[P_MD + MDK.MDP_DIP_TH])
+                if md.dist > 0.5 or flag != HIK.USE_RAW or near:
+                    s.mag_hold = fp[P_MAG_CLEAN_T]
+                elif s.mag_hold > 0.0:
+                    s.mag_hold -= dt
+                elif km == kmag and kc > kmag:
+                    km = kc           # (the clean-field time constant only ever shortens mag_tau)
             if wx * wx + wy * wy > 0.0 and km > 0.0:
                 psi = math.atan2(wx, wy)          # angle of the horizontal field east of north
                 kk = min(km * dt, 1.0)

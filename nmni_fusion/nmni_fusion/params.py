@@ -80,8 +80,19 @@ class ImprovedParams(ParamSpec):
                                         "specific force in the gyro-strapdown frame before the tilt correction "
                                         "(0 = off)", unit="s", min=0.0, max=1e3)
     mag_tau: float = param(20.0, "improved (Madgwick/Mahony) 9D: time constant of the heading-only "
-                                 "magnetometer correction (0 = no magnetometer correction)", unit="s",
+                                 "magnetometer correction; with mag_tau_clean > 0 it applies while the field "
+                                 "is or was recently disturbed (0 = no magnetometer correction)", unit="s",
                            min=0.0, max=1e4)
+    mag_tau_clean: float = param(12.0, "improved 9D: heading-correction time constant while the field has been "
+                                      "undisturbed for mag_clean_time (no magnetic disturbance and no hard-iron "
+                                      "activity); mag_tau applies otherwise; never longer than mag_tau (0 = off: always mag_tau)", unit="s",
+                                 min=0.0, max=1e4)
+    mag_clean_time: float = param(30.0, "improved 9D: undisturbed time after a magnetic disturbance or hard-iron "
+                                        "activity before mag_tau_clean applies again", unit="s", min=0.0, max=1e6)
+    mag_clean_band: float = param(0.7, "improved 9D: fraction of the disturbance bands (mag_norm_th, mag_dip_th) "
+                                       "within which the detector's low-passed field norm and dip must stay to "
+                                       "count as clean for mag_tau_clean (needs mag_dist_rejection; without it "
+                                       "only hard-iron activity ends a clean field)", unit="1", min=0.0, max=10.0)
     improved_bias_samples: int = param(1000, "improved: start-up rest samples for the bias (replaces "
                                              "nmni_bias_samples; 0 = use nmni_bias_samples)", unit="samples",
                                        min=0, max=1000000)

@@ -27,7 +27,8 @@ RATE = 100.0
 # (field, first slot, number of slots): the layout as documented next to the S_* / NM_* / MD_* constants
 FILTER_FIELDS = [("q", 0, 4), ("e_int", 4, 3), ("kal_roll", 7, 6), ("kal_pitch", 13, 6), ("kal_yaw", 19, 6),
                  ("rpy", 25, 3), ("init", 28, 1), ("a_lp", 29, 3), ("q_g", 32, 4), ("delta", 36, 4),
-                 ("b_motion", 40, 3), ("mag_init_k", 43, 1), ("bw", 44, 6), ("bw_coef", 50, 4), ("m_norm", 56, 1), ("md", 57, 12),
+                 ("b_motion", 40, 3), ("mag_init_k", 43, 1), ("bw", 44, 6), ("bw_coef", 50, 4), ("mag_hold", 54, 1),
+                 ("m_norm", 56, 1), ("md", 57, 12),
                  ("hi", 70, 30)]
 NMNI_FIELDS = [("count", 0, 1), ("bias", 1, 3), ("th", 4, 3), ("stationary", 7, 3), ("g", 10, 3), ("renov", 13, 1),
                ("cal_restarts", 14, 1), ("cal_outliers", 15, 1), ("pend", 16, 1), ("psum", 17, 3), ("moving", 20, 1)]

@@ -1,6 +1,6 @@
 """Cross-validation of the issue-15 settings on BROAD, with VQF and offlineVQF in the same run (prints tables).
 
-    .venv/bin/python ptu_reference/benchmarks/bench_smoother_cv.py [--data DIR] [--part causal,smoother,lead,hardiron,mag]
+    .venv/bin/python ptu_reference/benchmarks/bench_smoother_cv.py [--data DIR] [--part causal,smoother,lead,hardiron,mag,clean]
 
 * ``causal``: the causal improved defaults.  6D Madgwick: motion_bias_tau × motion_confirm_samples; 9D Mahony:
   mag_tau × magnetic-disturbance rejection (off, or on with mag_norm_th).  Selection by mean total RMSE under the
@@ -16,6 +16,9 @@
   RMSE, unconstrained and constrained.
 * ``mag``: improved NMNI-Madgwick/Mahony 9D with the magnetic-disturbance rejection (``nmni_fusion.magdist``)
   over mag_tau × mag_norm_th × mag_current_tau, plus rejection off; selection by mean 9D total RMSE.
+* ``clean``: improved NMNI-Mahony/Madgwick 9D with the clean-field heading gain (``mag_tau_clean`` ×
+  ``mag_clean_band`` × ``mag_clean_time``, mag_tau 20 s) or without it (a single mag_tau 12/16/20 s); constrained
+  and unconstrained selection by mean 9D total RMSE.
 
 2-fold: trials sorted by name, fold A = even positions, B = odd; each trial is scored with the configuration
 selected on the other fold.  Leave-one-trial-out (LOTO): each trial scored with the configuration selected on
@@ -242,6 +245,33 @@ def main(argv=None) -> int:
             r = report(f"improved NMNI-{alg} 9D + rejection", per, "total_rmse_deg", "9d")
             groups_table(f"per group, {alg} 9d total", r["loto_per_trial"], "total_rmse_deg", "9d")
             out[f"mag/{alg}"] = r["loto"][0]
+    if "clean" in parts:
+        # the clean-field heading gain: mag_tau (disturbed or recently disturbed field) stays at 20 s; a field that
+        # has stayed clean is followed at mag_tau_clean.  "off" rows are the single mag_tau of before.
+        print("\n## clean-field heading gain CV (9D total RMSE)")
+        for alg, base in (("mahony", {}), ("madgwick", dict(beta=0.02))):
+            per = {}
+
+            def run9(**kw):
+                return [trial_metrics(estimate(t.gyr, t.acc, t.mag, t.rate, algorithm=alg, nmni=True,
+                                               variant="improved", **base, **kw), t, "9d")["total_rmse_deg"]
+                        for t in trials]
+
+            for tau in (12.0, 16.0, 20.0):
+                per[f"off, mag_tau={tau:g}"] = run9(mag_tau=tau, mag_tau_clean=0.0)
+            for tc, bf, ct in itertools.product((8.0, 10.0, 12.0, 14.0), (0.5, 0.7, 1.0), (30.0, 120.0)):
+                per[f"mag_tau_clean={tc:g}, band={bf:g}, clean_time={ct:g}"] = run9(
+                    mag_tau=20.0, mag_tau_clean=tc, mag_clean_band=bf, mag_clean_time=ct)
+            for constrained in (True, False):
+                tag = "constrained" if constrained else "unconstrained"
+                r = report(f"improved NMNI-{alg} 9D, clean-field gain ({tag})", per, "total_rmse_deg", "9d",
+                           constrained=constrained)
+                groups_table(f"per group, {alg} 9d total (clean-field CV, {tag})", r["loto_per_trial"],
+                             "total_rmse_deg", "9d")
+                out[f"clean/{alg}/{tag}"] = r["loto"][0]
+            print("\n| configuration | mean 9D total [°] |\n|---|---:|")
+            for c, v in per.items():
+                print(f"| {c} | {np.mean(v):.3f} |")
     print(f"\n{len(names)} trials, {time.time() - t0:.0f} s")
     print(json.dumps(out))
     return 0
