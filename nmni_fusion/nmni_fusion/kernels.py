@@ -1096,7 +1096,7 @@ def _improved(s, n, fp, still, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc
                 if md.dist > 0.5 or flag != HIK.USE_RAW or near:
                     s.mag_hold = fp[P_MAG_CLEAN_T]
                 elif s.mag_hold > 0.0:
-                    s.mag_hold -= dt
+                    s.mag_hold = max(s.mag_hold - dt, 0.0)
                 elif km == kmag and kc > kmag:
                     km = kc           # (the clean-field time constant only ever shortens mag_tau)
             if wx * wx + wy * wy > 0.0 and km > 0.0:
