@@ -85,3 +85,28 @@ def test_issue15_goals_against_vqf_in_the_same_run(trials):
     s9 = _mean(trials, "9d", algorithm="madgwick", beta=0.02, offline=True, gyr_advance=0.5, **kw)
     assert s6["inclination_rmse_deg"] < 0.9 * o6["inclination_rmse_deg"], (s6, o6)
     assert s9["total_rmse_deg"] < 0.95 * o9["total_rmse_deg"], (s9, o9)
+
+
+def test_issue15_no_group_more_than_10_percent_behind_vqf(trials):
+    """The robustness rule of issue 15 for the shipped causal defaults: on every trials.json group, improved
+    NMNI-Madgwick 6D and improved NMNI-Mahony 9D total RMSE <= 1.10 x VQF's on the same trials (worst groups
+    measured: 6D tapping 1.03x, 9D tapping 1.09x with the clean-field heading gain; 1.22x without it)."""
+    peers = pytest.importorskip("ptu_reference.evaluation.peers")
+    if not peers.available()["vqf"]:
+        pytest.skip("vqf (the peer) is not installed")
+    if len(trials) < 16:
+        pytest.skip(f"the rule is stated on the 16 shared BROAD trials, {len(trials)} found")
+    kw = dict(nmni=True, variant="improved")
+    for mode, alg, extra in (("6d", "madgwick", dict(beta=0.02)), ("9d", "mahony", {})):
+        ours = [broad.trial_metrics(estimate(t.gyr, t.acc, t.mag if mode == "9d" else None, t.rate,
+                                             algorithm=alg, **kw, **extra), t, mode)["total_rmse_deg"]
+                for t in trials]
+        vqf = [broad.trial_metrics(peers.run_vqf(t.gyr, t.acc, t.mag if mode == "9d" else None, t.rate), t,
+                                   mode)["total_rmse_deg"] for t in trials]
+        groups = sorted({g for t in trials for g in t.groups})
+        worst = {}
+        for g in groups:
+            idx = [i for i, t in enumerate(trials) if g in t.groups]
+            worst[g] = np.mean([ours[i] for i in idx]) / np.mean([vqf[i] for i in idx])
+        bad = {g: round(r, 3) for g, r in worst.items() if r > 1.10}
+        assert not bad, (mode, alg, bad)

@@ -23,8 +23,8 @@ Definition (what :func:`smooth` computes; ``test_smoother.py`` checks it against
    midpoint of the two estimates).  Where only one pass is defined (NaN rows before the first/after the last
    valid sample) that pass is used; where neither is, the row is NaN.
 
-With ``variant='improved'`` both passes run with ``output_lead = 0`` unless it is given (the time alignment is
-step 1's job).  Non-finite input rows are skipped by both passes exactly as :func:`nmni_fusion.batch.estimate` skips them
+With ``variant='improved'`` both passes run with ``output_lead = 0`` (the time alignment is step 1's job) and
+``mag_tau_clean = 0`` (one heading time constant, mag_tau) unless they are given.  Non-finite input rows are skipped by both passes exactly as :func:`nmni_fusion.batch.estimate` skips them
 (the interpolation of step 1 makes the neighbouring row non-finite too, so it is skipped as well).
 The default ``gyr_advance`` was chosen by cross-validation on BROAD (2-fold and leave-one-trial-out, see
 README); ``gyr_advance=0`` gives the plain forward-backward average.
@@ -112,6 +112,9 @@ def smooth_full(gyr, acc, mag=None, rate: float | None = None, algorithm: str = 
         # the causal output lead would predict forwards in the forward pass and backwards in the reversed one;
         # the smoother aligns the gyro itself (gyr_advance), so its passes publish the plain state
         params.setdefault("output_lead", 0.0)
+        # a single heading time constant: the two passes already average the heading, and BROAD cross-validation
+        # keeps mag_tau_clean off for the smoother (bench_smoother_cv.py --part clean: 16 of 16 LOTO folds)
+        params.setdefault("mag_tau_clean", 0.0)
     cfg = make_config(algorithm, nmni, **params)  # validate once (unknown names / ranges raise ParamError)
     g = _arr("gyr", gyr)
     n = g.shape[0]

@@ -18,7 +18,7 @@
   over mag_tau × mag_norm_th × mag_current_tau, plus rejection off; selection by mean 9D total RMSE.
 * ``clean``: improved NMNI-Mahony/Madgwick 9D with the clean-field heading gain (``mag_tau_clean`` ×
   ``mag_clean_band`` × ``mag_clean_time``, mag_tau 20 s) or without it (a single mag_tau 12/16/20 s); constrained
-  and unconstrained selection by mean 9D total RMSE.
+  and unconstrained selection by mean 9D total RMSE; and the offline smoother with mag_tau_clean 0/12/16 s.
 
 2-fold: trials sorted by name, fold A = even positions, B = odd; each trial is scored with the configuration
 selected on the other fold.  Leave-one-trial-out (LOTO): each trial scored with the configuration selected on
@@ -198,7 +198,7 @@ def main(argv=None) -> int:
                      "9d")
         out["causal/mahony/9d/total_rmse_deg/unconstrained"] = r["loto"][0]
         off = {c: v for c, v in per9.items() if c.startswith("rejection off")}
-        r = report("improved NMNI-mahony 9D, rejection off (the shipped default)", off, "total_rmse_deg", "9d")
+        r = report("improved NMNI-mahony 9D, rejection off (for comparison)", off, "total_rmse_deg", "9d")
         groups_table("per group, mahony 9d total_rmse_deg (rejection off)", r["loto_per_trial"], "total_rmse_deg",
                      "9d")
         out["causal/mahony/9d/total_rmse_deg/rejection_off"] = r["loto"][0]
@@ -272,6 +272,13 @@ def main(argv=None) -> int:
             print("\n| configuration | mean 9D total [°] |\n|---|---:|")
             for c, v in per.items():
                 print(f"| {c} | {np.mean(v):.3f} |")
+        # the offline smoother (two passes of the improved Madgwick): the clean-field gain off / on
+        per = {f"mag_tau_clean={tc:g}": [trial_metrics(estimate(
+            t.gyr, t.acc, t.mag, t.rate, algorithm="madgwick", nmni=True, variant="improved", offline=True,
+            beta=0.02, mag_tau_clean=tc), t, "9d")["total_rmse_deg"] for t in trials] for tc in (0.0, 12.0, 16.0)}
+        r = report("nmni_madgwick_smoother 9D, clean-field gain", per, "total_rmse_deg", "9d")
+        groups_table("per group, smoother 9d total (clean-field CV)", r["loto_per_trial"], "total_rmse_deg", "9d")
+        out["clean/smoother"] = r["loto"][0]
     print(f"\n{len(names)} trials, {time.time() - t0:.0f} s")
     print(json.dumps(out))
     return 0
