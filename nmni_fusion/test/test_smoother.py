@@ -50,6 +50,7 @@ def _definition(gyr, acc, mag, a, kw):
         lo, hi = min(i + k, n - 1), min(i + k + 1, n - 1)
         # the same arithmetic as the module (bit-identical: an NMNI gate decision can flip on one ulp)
         g2[i] = gyr[lo] if f == 0.0 or lo == n - 1 else gyr[lo] * (1.0 - f) + gyr[hi] * f
+    kw = dict(kw, mag_tau_clean=kw.get("mag_tau_clean", 0.0))   # the docstring: one heading time constant
     qf = estimate(g2, acc, mag, RATE, **kw)
     grev = np.empty_like(g2)
     grev[0] = -g2[n - 1]
