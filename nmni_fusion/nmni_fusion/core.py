@@ -193,6 +193,19 @@ class OrientationFilter:
         return int(self.nm[K.NM_CAL_OUTLIERS])
 
     @property
+    def heading_tau(self) -> float | None:
+        """The 9D heading-correction time constant in effect now (s): ``mag_tau_clean`` while the field has stayed
+        clean for ``mag_clean_time``, else ``mag_tau``; None unless the improved variant corrects the heading."""
+        fp = self.config.fp
+        if not (fp[K.P_IMPROVED] > 0.5 and fp[K.P_MAG_K] > 0.0):
+            return None
+        k = fp[K.P_MAG_K]
+        kc = fp[K.P_MAG_K_CLEAN]
+        if kc > k and float(K.state_views(self.st).mag_hold) <= 0.0:
+            k = kc
+        return 1.0 / k
+
+    @property
     def hard_iron(self) -> dict | None:
         """The 9D hard-iron tracker (:mod:`nmni_fusion.hardiron`), None unless this filter runs it (improved
         variant with ``mag_hard_iron``): ``state`` ('clean', 'rejecting', 'compensating'), ``offset`` (sensor

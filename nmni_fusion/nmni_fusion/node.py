@@ -437,6 +437,9 @@ class FusionNode(Node):
         implausible, implausible_msg, pkv = self.plaus.status()
         kv.update(pkv)
         hi = self.filter.hard_iron if npar.use_mag else None
+        tau = self.filter.heading_tau if npar.use_mag else None
+        if tau is not None:
+            kv["mag_heading_tau_s"] = float(tau)
         if hi is not None:
             kv["mag_hard_iron_state"] = hi["state"]
             kv["mag_offset_norm"] = float(np.linalg.norm(hi["offset"]))

@@ -205,7 +205,10 @@ def test_fusion_node_reports_the_hard_iron_tracker():
         for k in range(800):
             m = field + rng.normal(0, 2e-7, 3) + (np.array([0.0, 0.0, 15e-6]) if k >= 600 else 0.0)
             node.filter.update(g + rng.normal(0, 1e-3, 3), a, m, 0.01)
+            if k == 599:   # a clean field: the clean-field heading time constant (mag_tau_clean)
+                assert abs(node._status()[0][3]["mag_heading_tau_s"] - 12.0) < 1e-9
         level, text, kv = node._status()[0][1:]
+        assert abs(kv["mag_heading_tau_s"] - 20.0) < 1e-9       # disturbed: mag_tau
         assert kv["mag_hard_iron_state"] == "rejecting" and kv["mag_disturbances"] == 1
         assert kv["mag_samples_rejected"] > 150 and kv["mag_samples_compensated"] == 0
         assert level == 1 and text.startswith("magnetic disturbance: heading on the gyro"), text
