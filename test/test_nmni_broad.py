@@ -60,16 +60,23 @@ def _peer_mean(trials, fn, mode):
                                                    mode) for t in trials])
 
 
-def test_issue15_goals_against_vqf_in_the_same_run(trials):
-    """The shipped defaults against VQF 2.1.2 on the same trials (the defaults were chosen by cross-validation,
-    bench_smoother_cv.py): causal 6D total and inclination <= 0.9 x VQF and rest drift <= 0.02 deg/min, causal 9D
-    total <= 0.9 x VQF; the offline smoother below offlineVQF on 6D inclination and 9D total.  Margins here are the
-    measured ones less a little (figures: 0.88 / 0.73 / 0.013 / 0.87; smoother 0.39 vs 0.48, 1.55 vs 1.76)."""
+def _peers_on_all_trials(trials):
+    """The peers module, skipping unless VQF is installed and all 16 shared trials are present (the issue-15 goals
+    and the robustness rule are stated on them)."""
     peers = pytest.importorskip("ptu_reference.evaluation.peers")
     if not peers.available()["vqf"]:
         pytest.skip("vqf (the peer) is not installed")
     if len(trials) < 16:
-        pytest.skip(f"the goals are stated on the 16 shared BROAD trials, {len(trials)} found")
+        pytest.skip(f"the issue-15 goals are stated on the 16 shared BROAD trials, {len(trials)} found")
+    return peers
+
+
+def test_issue15_goals_against_vqf_in_the_same_run(trials):
+    """The shipped defaults against VQF 2.1.2 on the same trials (the defaults were chosen by cross-validation,
+    bench_smoother_cv.py): causal 6D total and inclination <= 0.9 x VQF and rest drift <= 0.02 deg/min, causal 9D
+    total <= 0.9 x VQF; the offline smoother below offlineVQF on 6D inclination and 9D total.  Margins here are the
+    measured ones less a little (figures: 0.88 / 0.73 / 0.013 / 0.77; smoother 0.38 vs 0.48, 1.50 vs 1.76)."""
+    peers = _peers_on_all_trials(trials)
     kw = dict(nmni=True, variant="improved")
     v6 = _peer_mean(trials, peers.run_vqf, "6d")
     v9 = _peer_mean(trials, peers.run_vqf, "9d")
@@ -91,11 +98,7 @@ def test_issue15_no_group_more_than_10_percent_behind_vqf(trials):
     """The robustness rule of issue 15 for the shipped causal defaults: on every trials.json group, improved
     NMNI-Madgwick 6D and improved NMNI-Mahony 9D total RMSE <= 1.10 x VQF's on the same trials (worst groups
     measured: 6D tapping 1.03x, 9D tapping 1.09x with the clean-field heading gain; 1.22x without it)."""
-    peers = pytest.importorskip("ptu_reference.evaluation.peers")
-    if not peers.available()["vqf"]:
-        pytest.skip("vqf (the peer) is not installed")
-    if len(trials) < 16:
-        pytest.skip(f"the rule is stated on the 16 shared BROAD trials, {len(trials)} found")
+    peers = _peers_on_all_trials(trials)
     kw = dict(nmni=True, variant="improved")
     for mode, alg, extra in (("6d", "madgwick", dict(beta=0.02)), ("9d", "mahony", {})):
         ours = [broad.trial_metrics(estimate(t.gyr, t.acc, t.mag if mode == "9d" else None, t.rate,

@@ -5,7 +5,8 @@ rejected; a permanently changed field is followed after the rejection limit."""
 import numpy as np
 import pytest
 
-from imu_driver.common.quaternion import quat_conj, quat_integrate, quat_mul, quat_rotate
+from imu_driver.common.quaternion import quat_conj, quat_mul, quat_rotate
+from imu_driver.common.synthetic import rest_then_rates
 from nmni_fusion import hardiron as HIK
 from nmni_fusion import kernels as K
 from nmni_fusion.batch import estimate
@@ -22,15 +23,9 @@ T_ON, T_OFF = 40.0, 90.0
 
 def motion(n, seed=3):
     """Rest for 5 s, then tumbling: tilts of up to ~60° about changing axes, and yaw swings."""
-    rng = np.random.default_rng(seed)
-    dt = 1.0 / RATE
-    t = np.arange(n) * dt
-    w = np.zeros((n, 3))
-    mv = t >= 5.0
-    tt = t[mv]
-    w[mv] = np.stack([0.9 * np.sin(0.7 * tt), 0.8 * np.cos(0.45 * tt), 0.7 * np.sin(0.3 * tt)], axis=1)
-    q = quat_integrate([1.0, 0.0, 0.0, 0.0], w, dt)
-    acc = quat_rotate(quat_conj(q), np.array([0.0, 0.0, G])) + rng.normal(0, 0.03, (n, 3))
+    t, w, q, acc, rng = rest_then_rates(
+        lambda tt: np.stack([0.9 * np.sin(0.7 * tt), 0.8 * np.cos(0.45 * tt), 0.7 * np.sin(0.3 * tt)], axis=1),
+        n, RATE, seed, acc_noise=0.03, g=G)
     gyr = w + rng.normal(0, 0.001, (n, 3)) + np.array([0.0, 0.0, 0.002])   # z bias: the heading drifts
     return t, gyr, acc, q, rng
 
@@ -156,12 +151,8 @@ def test_rejection_is_bounded_in_time():
     the output is the same as with an unbounded rejection until the limit, and differs after it."""
     n = 9000
     dt = 1.0 / RATE
-    t = np.arange(n) * dt
-    w = np.zeros((n, 3))
-    w[t >= 5.0, 2] = 0.5 * np.sin(0.3 * t[t >= 5.0])
-    q = quat_integrate([1.0, 0.0, 0.0, 0.0], w, dt)
-    rng = np.random.default_rng(1)
-    acc = quat_rotate(quat_conj(q), np.array([0.0, 0.0, G])) + rng.normal(0, 0.03, (n, 3))
+    t, w, q, acc, rng = rest_then_rates(
+        lambda tt: np.stack([0.0 * tt, 0.0 * tt, 0.5 * np.sin(0.3 * tt)], axis=1), n, RATE, 1, acc_noise=0.03, g=G)
     mag = quat_rotate(quat_conj(q), np.tile(FIELD, (n, 1))) + rng.normal(0, 0.3, (n, 3))
     t_on, limit = 20.0, 15.0
     mag[t >= t_on] += np.array([12.0, 0.0, 10.0])

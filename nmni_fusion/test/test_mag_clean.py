@@ -8,7 +8,8 @@ import math
 
 import numpy as np
 
-from imu_driver.common.quaternion import quat_conj, quat_integrate, quat_mul, quat_rotate
+from imu_driver.common.quaternion import quat_conj, quat_mul, quat_rotate
+from imu_driver.common.synthetic import rest_then_rates
 from nmni_fusion import kernels as K
 from nmni_fusion.batch import estimate
 from nmni_fusion.core import OrientationFilter
@@ -26,15 +27,10 @@ T_ON, T_OFF = 100.0, 110.0             # the magnet (magnet scene only)
 def scene(magnet: bool, n=int(240 * RATE), seed=3):
     """Rotation about the vertical at a steady 0.3 rad/s with small tilt swings after 5 s of rest; the gyro has a
     z bias B_Z.  With ``magnet`` a world-fixed 25 µT east / 15 µT up field is added from T_ON to T_OFF s."""
-    rng = np.random.default_rng(seed)
-    dt = 1.0 / RATE
-    t = np.arange(n) * dt
-    w = np.zeros((n, 3))
+    t, w, q, acc, rng = rest_then_rates(
+        lambda tt: np.stack([0.01 * np.sin(0.5 * tt), 0.01 * np.cos(0.4 * tt), np.full(tt.shape, 0.3)], axis=1),
+        n, RATE, seed, acc_noise=0.02, g=G)
     mv = t >= 5.0
-    tt = t[mv]
-    w[mv] = np.stack([0.01 * np.sin(0.5 * tt), 0.01 * np.cos(0.4 * tt), np.full(tt.shape, 0.3)], axis=1)
-    q = quat_integrate([1.0, 0.0, 0.0, 0.0], w, dt)
-    acc = quat_rotate(quat_conj(q), np.array([0.0, 0.0, G])) + rng.normal(0, 0.02, (n, 3))
     field = np.tile(FIELD, (n, 1))
     if magnet:
         field[(t >= T_ON) & (t < T_OFF)] += np.array([25.0, 0.0, 15.0])

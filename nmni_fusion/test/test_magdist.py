@@ -4,7 +4,8 @@ import math
 
 import numpy as np
 
-from imu_driver.common.quaternion import quat_conj, quat_integrate, quat_rotate
+from imu_driver.common.quaternion import quat_conj, quat_rotate
+from imu_driver.common.synthetic import rest_then_rates
 from nmni_fusion import kernels as K
 from nmni_fusion.batch import estimate
 from nmni_fusion.core import OrientationFilter
@@ -20,15 +21,9 @@ T_ON, T_OFF = 60.0, 80.0
 def scene(n=12000, seed=5):
     """Slow yaw swings with a small tilt; a magnet (a world-fixed 30 µT field pointing east-up) is near the
     sensor from T_ON to T_OFF s."""
-    rng = np.random.default_rng(seed)
-    dt = 1.0 / RATE
-    t = np.arange(n) * dt
-    w = np.zeros((n, 3))
-    mv = t >= 5.0
-    tt = t[mv]
-    w[mv] = np.stack([0.1 * np.sin(0.5 * tt), 0.1 * np.cos(0.4 * tt), 0.6 * np.sin(0.25 * tt)], axis=1)
-    q = quat_integrate([1.0, 0.0, 0.0, 0.0], w, dt)
-    acc = quat_rotate(quat_conj(q), np.array([0.0, 0.0, G])) + rng.normal(0, 0.03, (n, 3))
+    t, w, q, acc, rng = rest_then_rates(
+        lambda tt: np.stack([0.1 * np.sin(0.5 * tt), 0.1 * np.cos(0.4 * tt), 0.6 * np.sin(0.25 * tt)], axis=1),
+        n, RATE, seed, acc_noise=0.03, g=G)
     field = np.tile(FIELD, (n, 1))
     on = (t >= T_ON) & (t < T_OFF)
     field[on] += np.array([25.0, 0.0, 15.0])
