@@ -96,11 +96,13 @@ def test_issue15_goals_against_vqf_in_the_same_run(trials):
 
 def test_issue15_no_group_more_than_10_percent_behind_vqf(trials):
     """The robustness rule of issue 15 for the shipped causal defaults: on every trials.json group, improved
-    NMNI-Madgwick 6D and improved NMNI-Mahony 9D total RMSE <= 1.10 x VQF's on the same trials (worst groups
-    measured: 6D tapping 1.03x, 9D tapping 1.09x with the clean-field heading gain; 1.22x without it)."""
+    NMNI-Madgwick 6D and improved NMNI-Mahony / NMNI-Madgwick 9D total RMSE <= 1.10 x VQF's on the same trials
+    (worst groups measured: 6D tapping 1.09x; 9D tapping 1.03x / 1.09x with the clean-field heading gain, 1.22x /
+    1.29x without it)."""
     peers = _peers_on_all_trials(trials)
     kw = dict(nmni=True, variant="improved")
-    for mode, alg, extra in (("6d", "madgwick", dict(beta=0.02)), ("9d", "mahony", {})):
+    for mode, alg, extra in (("6d", "madgwick", dict(beta=0.02)), ("9d", "mahony", {}),
+                             ("9d", "madgwick", dict(beta=0.02))):
         ours = [broad.trial_metrics(estimate(t.gyr, t.acc, t.mag if mode == "9d" else None, t.rate,
                                              algorithm=alg, **kw, **extra), t, mode)["total_rmse_deg"]
                 for t in trials]

@@ -62,11 +62,11 @@
     # improved (Madgwick/Mahony) 9D: time constant of the heading-only magnetometer correction; with mag_tau_clean > 0 it applies while the field is or was recently disturbed (0 = no magnetometer correction) [s]; [0, 10000]
     mag_tau: 20.0
     # improved 9D: heading-correction time constant while the field has been undisturbed for mag_clean_time (no magnetic disturbance and no hard-iron activity); mag_tau applies otherwise; never longer than mag_tau (0 = off: always mag_tau) [s]; [0, 10000]
-    mag_tau_clean: 12.0
+    mag_tau_clean: 9.0
     # improved 9D: undisturbed time after a magnetic disturbance or hard-iron activity before mag_tau_clean applies again [s]; [0, 1e+06]
-    mag_clean_time: 30.0
+    mag_clean_time: 120.0
     # improved 9D: fraction of the disturbance bands (mag_norm_th, mag_dip_th) within which the detector's low-passed field norm and dip must stay to count as clean for mag_tau_clean (needs mag_dist_rejection; without it only hard-iron activity ends a clean field) [1]; [0, 10]
-    mag_clean_band: 0.7
+    mag_clean_band: 0.5
     # improved: start-up rest samples for the bias (replaces nmni_bias_samples; 0 = use nmni_bias_samples) [samples]; [0, 1e+06]
     improved_bias_samples: 1000
     # improved: first-threshold window (replaces nmni_window; 0 = use nmni_window) [samples]; [0, 1e+06]

@@ -21,6 +21,7 @@ from imu_driver.common.quaternion import quat_angle, quat_conj, quat_from_rpy, q
 from imu_driver.common.ros_testing import ros_context, spin_until  # noqa: E402
 from imu_driver.sim import ErrorParams, simulate  # noqa: E402
 from nmni_fusion.node import FusionNode  # noqa: E402
+from nmni_fusion.params import ImprovedParams  # noqa: E402
 
 RATE = 119.0
 
@@ -206,9 +207,9 @@ def test_fusion_node_reports_the_hard_iron_tracker():
             m = field + rng.normal(0, 2e-7, 3) + (np.array([0.0, 0.0, 15e-6]) if k >= 600 else 0.0)
             node.filter.update(g + rng.normal(0, 1e-3, 3), a, m, 0.01)
             if k == 599:   # a clean field: the clean-field heading time constant (mag_tau_clean)
-                assert abs(node._status()[0][3]["mag_heading_tau_s"] - 12.0) < 1e-9
+                assert abs(node._status()[0][3]["mag_heading_tau_s"] - ImprovedParams().mag_tau_clean) < 1e-9
         level, text, kv = node._status()[0][1:]
-        assert abs(kv["mag_heading_tau_s"] - 20.0) < 1e-9       # disturbed: mag_tau
+        assert abs(kv["mag_heading_tau_s"] - ImprovedParams().mag_tau) < 1e-9       # disturbed: mag_tau
         assert kv["mag_hard_iron_state"] == "rejecting" and kv["mag_disturbances"] == 1
         assert kv["mag_samples_rejected"] > 150 and kv["mag_samples_compensated"] == 0
         assert level == 1 and text.startswith("magnetic disturbance: heading on the gyro"), text

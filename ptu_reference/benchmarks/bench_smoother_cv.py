@@ -18,7 +18,9 @@
   over mag_tau × mag_norm_th × mag_current_tau, plus rejection off; selection by mean 9D total RMSE.
 * ``clean``: improved NMNI-Mahony/Madgwick 9D with the clean-field heading gain (``mag_tau_clean`` ×
   ``mag_clean_band`` × ``mag_clean_time``, mag_tau 20 s) or without it (a single mag_tau 12/16/20 s); constrained
-  and unconstrained selection by mean 9D total RMSE; and the offline smoother with mag_tau_clean 0/12/16 s.
+  and unconstrained selection by mean 9D total RMSE, and jointly constrained (Mahony's mean, both filters
+  within the rule: the parameters are one default for both); and the offline smoother with mag_tau_clean
+  0/12/16 s.
 
 2-fold: trials sorted by name, fold A = even positions, B = odd; each trial is scored with the configuration
 selected on the other fold.  Leave-one-trial-out (LOTO): each trial scored with the configuration selected on
@@ -37,11 +39,12 @@ import time
 import numpy as np
 
 
-def _select(a, idx, groups=None, peer=None, bound=1.10):
+def _select(a, idx, groups=None, peer=None, bound=1.10, also=None):
     """Index of the configuration with the lowest mean over the trials ``idx``.  With ``groups`` (list of
     trial-index arrays) and ``peer`` (per-trial peer figures): only configurations whose every group (restricted to
     ``idx``) is within ``bound`` x the peer's figure are eligible; if none is, the one with the smallest worst-group
-    ratio."""
+    ratio.  ``also``: a second filter's figures for the same configurations (same shape as ``a``) that must meet
+    the same rule (a default shared by two filters)."""
     if groups is None:
         return int(np.argmin(a[:, idx].mean(1)))
     sel = set(int(i) for i in idx)
@@ -49,7 +52,8 @@ def _select(a, idx, groups=None, peer=None, bound=1.10):
     for g in groups:
         gi = [i for i in g if i in sel]
         if gi:
-            worst = np.maximum(worst, a[:, gi].mean(1) / np.mean(peer[gi]))
+            for b in (a,) if also is None else (a, also):
+                worst = np.maximum(worst, b[:, gi].mean(1) / np.mean(peer[gi]))
     ok = worst <= bound
     if not ok.any():
         return int(np.argmin(worst))
@@ -57,19 +61,22 @@ def _select(a, idx, groups=None, peer=None, bound=1.10):
     return int(np.argmin(m))
 
 
-def cv(per: dict, groups=None, peer=None) -> dict:
+def cv(per: dict, groups=None, peer=None, also: dict | None = None) -> dict:
     """In-sample, 2-fold and leave-one-trial-out selection (see the module docstring); with ``groups``/``peer`` the
-    selection is constrained (:func:`_select`: no training group more than 10 % worse than the peer)."""
+    selection is constrained (:func:`_select`: no training group more than 10 % worse than the peer); ``also``
+    (a second filter's figures, same keys) must meet the same constraint (joint selection of a shared default)."""
     cfgs = list(per)
     a = np.array([per[c] for c in cfgs], dtype=float)
     n = a.shape[1]
     peer = None if peer is None else np.asarray(peer, dtype=float)
-    ins = _select(a, np.arange(n), groups, peer)
+    b = None if also is None else np.array([also[c] for c in cfgs], dtype=float)
+
+    ins = _select(a, np.arange(n), groups, peer, also=b)
     folds = [np.arange(0, n, 2), np.arange(1, n, 2)]
     ho2 = np.empty(n)
     sel2 = []
     for i, tr in enumerate(folds):
-        c = _select(a, tr, groups, peer)
+        c = _select(a, tr, groups, peer, also=b)
         ho2[folds[1 - i]] = a[c, folds[1 - i]]
         sel2.append(cfgs[c])
     ho1 = np.empty(n)
@@ -77,7 +84,7 @@ def cv(per: dict, groups=None, peer=None) -> dict:
     for j in range(n):
         m = np.ones(n, bool)
         m[j] = False
-        c = _select(a, np.nonzero(m)[0], groups, peer)
+        c = _select(a, np.nonzero(m)[0], groups, peer, also=b)
         ho1[j] = a[c, j]
         sel1.append(cfgs[c])
     return {"in_sample": (cfgs[ins], float(a[ins].mean())), "two_fold": (float(ho2.mean()), sel2),
@@ -121,9 +128,9 @@ def main(argv=None) -> int:
             o = np.mean([peer[("vqf_offline", mode)][i][metric] for i in idx])
             print(f"| {g} | {len(idx)} | {np.mean(held[idx]):.3f} | {v:.3f} | {o:.3f} |")
 
-    def report(label, per, metric, mode, constrained=False):
+    def report(label, per, metric, mode, constrained=False, also=None):
         gidx = [[i for i, t in enumerate(trials) if g in t.groups] for g in order] if constrained else None
-        r = cv(per, gidx, [m[metric] for m in peer[("vqf", mode)]] if constrained else None)
+        r = cv(per, gidx, [m[metric] for m in peer[("vqf", mode)]] if constrained else None, also=also)
         v = np.mean([m[metric] for m in peer[("vqf", mode)]])
         o = np.mean([m[metric] for m in peer[("vqf_offline", mode)]])
         print(f"\n### {label}: {mode} {metric}\n")
@@ -249,8 +256,9 @@ def main(argv=None) -> int:
         # the clean-field heading gain: mag_tau (disturbed or recently disturbed field) stays at 20 s; a field that
         # has stayed clean is followed at mag_tau_clean.  "off" rows are the single mag_tau of before.
         print("\n## clean-field heading gain CV (9D total RMSE)")
+        both = {}
         for alg, base in (("mahony", {}), ("madgwick", dict(beta=0.02))):
-            per = {}
+            per = both[alg] = {}
 
             def run9(**kw):
                 return [trial_metrics(estimate(t.gyr, t.acc, t.mag, t.rate, algorithm=alg, nmni=True,
@@ -259,7 +267,7 @@ def main(argv=None) -> int:
 
             for tau in (12.0, 16.0, 20.0):
                 per[f"off, mag_tau={tau:g}"] = run9(mag_tau=tau, mag_tau_clean=0.0)
-            for tc, bf, ct in itertools.product((8.0, 10.0, 12.0, 14.0), (0.5, 0.7, 1.0), (30.0, 120.0)):
+            for tc, bf, ct in itertools.product((8.0, 9.0, 10.0, 12.0, 14.0), (0.5, 0.7, 1.0), (30.0, 120.0)):
                 per[f"mag_tau_clean={tc:g}, band={bf:g}, clean_time={ct:g}"] = run9(
                     mag_tau=20.0, mag_tau_clean=tc, mag_clean_band=bf, mag_clean_time=ct)
             for constrained in (True, False):
@@ -272,6 +280,21 @@ def main(argv=None) -> int:
             print("\n| configuration | mean 9D total [°] |\n|---|---:|")
             for c, v in per.items():
                 print(f"| {c} | {np.mean(v):.3f} |")
+        # ImprovedParams is one default for both filters: Mahony's mean (the 9D recommendation) under the rule
+        # for both (no training group of either filter more than 10 % worse than VQF)
+        r = report("improved NMNI-mahony 9D, clean-field gain (jointly constrained: Mahony and Madgwick within the "
+                   "rule)", both["mahony"], "total_rmse_deg", "9d", constrained=True, also=both["madgwick"])
+        groups_table("per group, mahony 9d total (clean-field CV, jointly constrained)", r["loto_per_trial"],
+                     "total_rmse_deg", "9d")
+        out["clean/mahony/joint"] = r["loto"][0]
+        # the same per-fold selections applied to Madgwick (the shared default serves both filters)
+        ins = r["in_sample"][0]
+        ho = np.array([both["madgwick"][c][j] for j, c in enumerate(r["loto"][1])])
+        print(f"\nmadgwick 9D with the jointly selected settings: in-sample ({ins}) "
+              f"{np.mean(both['madgwick'][ins]):.3f}, LOTO held-out {ho.mean():.3f}")
+        groups_table("per group, madgwick 9d total (the jointly selected settings, LOTO)", ho, "total_rmse_deg",
+                     "9d")
+        out["clean/madgwick/joint"] = float(ho.mean())
         # the offline smoother (two passes of the improved Madgwick): the clean-field gain off / on
         per = {f"mag_tau_clean={tc:g}": [trial_metrics(estimate(
             t.gyr, t.acc, t.mag, t.rate, algorithm="madgwick", nmni=True, variant="improved", offline=True,
