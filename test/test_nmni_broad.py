@@ -101,17 +101,17 @@ def test_issue15_no_group_more_than_10_percent_behind_vqf(trials):
     1.29x without it)."""
     peers = _peers_on_all_trials(trials)
     kw = dict(nmni=True, variant="improved")
+    vqf = {mode: [broad.trial_metrics(peers.run_vqf(t.gyr, t.acc, t.mag if mode == "9d" else None, t.rate), t,
+                                      mode)["total_rmse_deg"] for t in trials] for mode in ("6d", "9d")}
     for mode, alg, extra in (("6d", "madgwick", dict(beta=0.02)), ("9d", "mahony", {}),
                              ("9d", "madgwick", dict(beta=0.02))):
         ours = [broad.trial_metrics(estimate(t.gyr, t.acc, t.mag if mode == "9d" else None, t.rate,
                                              algorithm=alg, **kw, **extra), t, mode)["total_rmse_deg"]
                 for t in trials]
-        vqf = [broad.trial_metrics(peers.run_vqf(t.gyr, t.acc, t.mag if mode == "9d" else None, t.rate), t,
-                                   mode)["total_rmse_deg"] for t in trials]
         groups = sorted({g for t in trials for g in t.groups})
         worst = {}
         for g in groups:
             idx = [i for i, t in enumerate(trials) if g in t.groups]
-            worst[g] = np.mean([ours[i] for i in idx]) / np.mean([vqf[i] for i in idx])
+            worst[g] = np.mean([ours[i] for i in idx]) / np.mean([vqf[mode][i] for i in idx])
         bad = {g: round(r, 3) for g, r in worst.items() if r > 1.10}
         assert not bad, (mode, alg, bad)

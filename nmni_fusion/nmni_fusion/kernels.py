@@ -1090,10 +1090,9 @@ def _improved(s, n, fp, still, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc
                 # clean-field gain; anything else restarts the hold
                 md = s.md
                 bf = fp[P_MAG_CLEAN_BAND]
-                near = md.ref_norm > 0.0 and (
-                    abs(md.lp_norm - md.ref_norm) > bf * fp[P_MD + MDK.MDP_NORM_TH] * md.ref_norm
-                    or abs(md.lp_dip - md.ref_dip) > bf * fp[P_MD + MDK.MDP_DIP_TH])
-                if md.dist > 0.5 or flag != HIK.USE_RAW or near:
+                if (md.dist > 0.5 or flag != HIK.USE_RAW or (md.ref_norm > 0.0 and (
+                        abs(md.lp_norm - md.ref_norm) > bf * fp[P_MD + MDK.MDP_NORM_TH] * md.ref_norm
+                        or abs(md.lp_dip - md.ref_dip) > bf * fp[P_MD + MDK.MDP_DIP_TH]))):
                     s.mag_hold = fp[P_MAG_CLEAN_T]
                 elif s.mag_hold > 0.0:
                     s.mag_hold = max(s.mag_hold - dt, 0.0)

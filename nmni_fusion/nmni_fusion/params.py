@@ -85,8 +85,8 @@ class ImprovedParams(ParamSpec):
                            min=0.0, max=1e4)
     mag_tau_clean: float = param(9.0, "improved 9D: heading-correction time constant while the field has been "
                                       "undisturbed for mag_clean_time (no magnetic disturbance and no hard-iron "
-                                      "activity); mag_tau applies otherwise; never longer than mag_tau (0 = off: always mag_tau)", unit="s",
-                                 min=0.0, max=1e4)
+                                      "activity); mag_tau applies otherwise; never longer than mag_tau (0 = off: "
+                                      "always mag_tau)", unit="s", min=0.0, max=1e4)
     mag_clean_time: float = param(120.0, "improved 9D: undisturbed time after a magnetic disturbance or hard-iron "
                                         "activity before mag_tau_clean applies again", unit="s", min=0.0, max=1e6)
     mag_clean_band: float = param(0.5, "improved 9D: fraction of the disturbance bands (mag_norm_th, mag_dip_th) "

@@ -24,8 +24,9 @@ Definition (what :func:`smooth` computes; ``test_smoother.py`` checks it against
    valid sample) that pass is used; where neither is, the row is NaN.
 
 With ``variant='improved'`` both passes run with ``output_lead = 0`` (the time alignment is step 1's job) and
-``mag_tau_clean = 0`` (one heading time constant, mag_tau) unless they are given.  Non-finite input rows are skipped by both passes exactly as :func:`nmni_fusion.batch.estimate` skips them
-(the interpolation of step 1 makes the neighbouring row non-finite too, so it is skipped as well).
+``mag_tau_clean = 0`` (one heading time constant, mag_tau) unless they are given.  Non-finite input rows are
+skipped by both passes exactly as :func:`nmni_fusion.batch.estimate` skips them (the interpolation of step 1
+makes the neighbouring row non-finite too, so it is skipped as well).
 The default ``gyr_advance`` was chosen by cross-validation on BROAD (2-fold and leave-one-trial-out, see
 README); ``gyr_advance=0`` gives the plain forward-backward average.
 """
