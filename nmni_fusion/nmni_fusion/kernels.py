@@ -953,6 +953,61 @@ def _rotate(q, vx, vy, vz):
 
 
 @njit(cache=True, inline="always")
+def butter_coeffs(tau, dt):
+    """2nd-order Butterworth low-pass with cut-off √2/(2π τ) (VQF's ``filterCoeffs`` for tauAcc), bilinear
+    transform: ``(b0, a1, a2)`` with b = (b0, 2·b0, b0), a = (1, a1, a2)."""
+    fc = math.sqrt(2.0) / (2.0 * math.pi * tau)
+    c = math.tan(math.pi * fc * dt)
+    d = c * c + math.sqrt(2.0) * c + 1.0
+    return c * c / d, 2.0 * (c * c - 1.0) / d, (1.0 - math.sqrt(2.0) * c + c * c) / d
+
+
+@njit(cache=True)
+def butter_filtfilt(x, tau, dt, out):
+    """Zero-phase low-pass of the columns of ``x`` (N, m) into ``out``: the Butterworth of :func:`butter_coeffs`
+    run forwards, then backwards over its own output (direct form II transposed, each pass started at the steady
+    state of its first sample, as :func:`_butter`)."""
+    b0, a1, a2 = butter_coeffs(tau, dt)
+    n = x.shape[0]
+    if n == 0:
+        return
+    for j in range(x.shape[1]):
+        x0 = x[0, j]
+        s0 = x0 - b0 * x0
+        s1 = b0 * x0 - a2 * x0
+        for i in range(n):
+            v = x[i, j]
+            y = b0 * v + s0
+            s0 = 2.0 * b0 * v - a1 * y + s1
+            s1 = b0 * v - a2 * y
+            out[i, j] = y
+        x0 = out[n - 1, j]
+        s0 = x0 - b0 * x0
+        s1 = b0 * x0 - a2 * x0
+        for i in range(n - 1, -1, -1):
+            v = out[i, j]
+            y = b0 * v + s0
+            s0 = 2.0 * b0 * v - a1 * y + s1
+            s1 = b0 * v - a2 * y
+            out[i, j] = y
+
+
+@njit(cache=True)
+def strapdown(q0, w, dt, out):
+    """Gyro-only orientation: ``out[0] = q0``, ``out[k]`` = ``out[k-1]`` integrated with the rate ``w[k]``
+    over [k-1, k] (:func:`_integrate`: q ← normalise(q + ½ q ⊗ (0, ω) Δt), the kernels' convention)."""
+    q = np.empty(4)
+    for j in range(4):
+        q[j] = q0[j]
+    n = w.shape[0]
+    for k in range(n):
+        if k > 0:
+            _integrate(q, w[k, 0], w[k, 1], w[k, 2], dt)
+        for j in range(4):
+            out[k, j] = q[j]
+
+
+@njit(cache=True, inline="always")
 def _butter(s, ex, ey, ez, tau, dt):
     """2nd-order Butterworth low-pass (cut-off √2/(2π τ), as VQF's tauAcc) of the strapdown-frame specific
     force, direct form II transposed; coefficients cached for the last Δt in ``s.bw_coef`` = (Δt, b0, a1, a2);
@@ -960,12 +1015,7 @@ def _butter(s, ex, ey, ez, tau, dt):
     "not yet")."""
     c_ = s.bw_coef
     if c_[0] != dt:
-        fc = math.sqrt(2.0) / (2.0 * math.pi * tau)
-        c = math.tan(math.pi * fc * dt)
-        d = c * c + math.sqrt(2.0) * c + 1.0
-        b0 = c * c / d
-        a1 = 2.0 * (c * c - 1.0) / d
-        a2 = (1.0 - math.sqrt(2.0) * c + c * c) / d
+        b0, a1, a2 = butter_coeffs(tau, dt)
         if c_[0] == 0.0:
             for j in range(3):
                 x0 = s.a_lp[j]

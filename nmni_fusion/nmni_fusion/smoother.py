@@ -22,13 +22,29 @@ Definition (what :func:`smooth` computes; ``test_smoother.py`` checks it against
 5. **Fusion.** ``q = normalise(q_f + s·q_b)`` with ``s = sign(q_f·q_b)`` (the chordal mean = the slerp
    midpoint of the two estimates).  Where only one pass is defined (NaN rows before the first/after the last
    valid sample) that pass is used; where neither is, the row is NaN.
+6. **Inclination refinement** (``incl_tau > 0``; after offlineVQF's inclination, Laidig & Seel 2023, with the
+   passes' bias and a time alignment).  ``q_s`` = the fused estimate of step 5.  With ``g''`` = the gyro advanced by
+   ``incl_advance`` samples (step 1's interpolation) and ``ω_s[k]`` = rotvec(``q_s[k-1]⁻¹ ⊗ q_s[k]``)/Δt
+   (``ω_s[0] = 0``), the residual rate ``r = g'' − ω_s`` is low-passed without phase (``b`` = zero-phase
+   Butterworth of ``r`` with ``bias_tau``; ``b = 0`` for ``bias_tau = 0``): the gyro bias the passes corrected.
+   The gyro-only orientation ``q_I`` starts at ``q_s[0]`` and integrates ``g'' − b`` (sample ``k`` over
+   ``[k-1, k]``, ``q ← normalise(q + ½ q ⊗ (0, ω) Δt)``).  The specific force in that frame, ``a_I = R(q_I) a``,
+   is low-passed without phase (2nd-order Butterworth, cut-off ``√2/(2π·incl_tau)`` as VQF's tauAcc, run
+   forwards and then backwards, each pass started at the steady state of its first sample), and its direction
+   in the sensor frame, ``v = R(q_I)ᵀ LP(a_I)/|LP(a_I)|``, is the inclination: ``q = q_s ⊗ r`` with ``r`` the
+   shortest rotation taking ``v`` to ``R(q_s)ᵀ u`` (``u`` = the world frame's up axis), which keeps ``q_s``'s
+   heading.  A zero-phase filter passes a constant-rate drift of ``q_I`` without lag, so the window can be long
+   enough to average the accelerometer disturbance that both passes of step 5 share.  Rows with a non-finite
+   (or zero) gyro or accelerometer sample follow ``q_s``'s rate, and their ``r`` and ``a_I`` are interpolated
+   from the neighbouring valid rows; NaN rows of ``q_s`` stay NaN.
 
 With ``variant='improved'`` both passes run with ``output_lead = 0`` (the time alignment is step 1's job) and
 ``mag_tau_clean = 0`` (one heading time constant, mag_tau) unless they are given.  Non-finite input rows are
 skipped by both passes exactly as :func:`nmni_fusion.batch.estimate` skips them (the interpolation of step 1
 makes the neighbouring row non-finite too, so it is skipped as well).
-The default ``gyr_advance`` was chosen by cross-validation on BROAD (2-fold and leave-one-trial-out, see
-README); ``gyr_advance=0`` gives the plain forward-backward average.
+The defaults of ``gyr_advance``, ``incl_tau``, ``incl_advance`` and ``bias_tau`` were chosen by cross-validation
+on BROAD (2-fold and leave-one-trial-out, see README); ``gyr_advance=0, incl_tau=0`` gives the plain
+forward-backward average.
 """
 from __future__ import annotations
 
@@ -37,9 +53,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from imu_driver.common.params import ParamSpec, param
-from imu_driver.common.quaternion import quat_conj, quat_from_axis_angle, quat_mul
+from imu_driver.common.quaternion import (quat_conj, quat_from_axis_angle, quat_from_two_vectors, quat_mul,
+                                          quat_rotate, quat_to_rotvec)
 
-__all__ = ["SmootherParams", "smooth", "smooth_full", "advance", "reverse_gyr"]
+__all__ = ["SmootherParams", "smooth", "smooth_full", "advance", "reverse_gyr", "refine_inclination"]
 
 
 @dataclass(frozen=True)
@@ -48,6 +65,16 @@ class SmootherParams(ParamSpec):
     gyr_advance: float = param(0.5, "offline smoother: advance of the gyro signal against the accelerometer "
                                     "before both passes (linear interpolation; 0 = none)", unit="samples",
                                min=-5.0, max=5.0)
+    incl_tau: float = param(3.0, "offline smoother: time constant of the zero-phase 2nd-order Butterworth "
+                                 "low-pass of the specific force in the gyro-strapdown frame that sets the final "
+                                 "inclination (step 6; cut-off √2/(2π·τ) per direction, as VQF's tauAcc; 0 = off: "
+                                 "the fused passes' inclination)", unit="s", min=0.0, max=1e3)
+    incl_advance: float = param(0.75, "offline smoother: advance of the gyro signal against the accelerometer in "
+                                      "the strapdown of the inclination refinement (step 6)", unit="samples",
+                                min=-5.0, max=5.0)
+    bias_tau: float = param(30.0, "offline smoother: time constant of the zero-phase low-pass of the residual rate "
+                                  "(gyro minus the fused passes' rate) that gives the gyro bias of the strapdown "
+                                  "of step 6 (0 = no bias removal)", unit="s", min=0.0, max=1e6)
 
 
 def advance(gyr: np.ndarray, a: float) -> np.ndarray:
@@ -101,14 +128,70 @@ def _fuse(qf: np.ndarray, qb: np.ndarray) -> np.ndarray:
         return q / np.linalg.norm(q, axis=1, keepdims=True)
 
 
+def _fill(x: np.ndarray, ok: np.ndarray) -> np.ndarray:
+    """``x`` with the rows where ``ok`` is False linearly interpolated from the valid rows (edges held)."""
+    if ok.all():
+        return np.ascontiguousarray(x)
+    i = np.arange(x.shape[0])
+    return np.ascontiguousarray(np.stack([np.interp(i, i[ok], x[ok, j]) for j in range(x.shape[1])], axis=1))
+
+
+def _zero_phase(x: np.ndarray, tau: float, dt: float) -> np.ndarray:
+    from . import kernels as K
+    out = np.empty_like(x)
+    K.butter_filtfilt(np.ascontiguousarray(x, dtype=np.float64), float(tau), float(dt), out)
+    return out
+
+
+def refine_inclination(gyr, acc, q, rate: float, *, incl_tau: float, incl_advance: float, bias_tau: float,
+                       up=(0.0, 0.0, 1.0)) -> np.ndarray:
+    """Step 6 of the module docstring on the fused estimate ``q`` ((N,4) wxyz, world frame with up axis ``up``);
+    returns a new array (``q`` itself, copied, when ``incl_tau`` is 0 or nothing is valid)."""
+    from . import kernels as K
+
+    q = np.asarray(q, dtype=np.float64)
+    out = q.copy()
+    fin = np.all(np.isfinite(q), axis=1)
+    if incl_tau <= 0.0 or not fin.any():
+        return out
+    i0 = int(np.argmax(fin))
+    i1 = int(len(fin) - np.argmax(fin[::-1]))
+    if not fin[i0:i1].all():   # the kernels repeat their output over skipped rows: NaN only at the ends
+        return out
+    dt = 1.0 / float(rate)
+    qs = q[i0:i1]
+    g = advance(np.asarray(gyr, dtype=np.float64)[i0:i1], incl_advance)
+    a = np.asarray(acc, dtype=np.float64)[i0:i1]
+    ok = np.all(np.isfinite(g), axis=1) & np.all(np.isfinite(a), axis=1) & (np.sum(a * a, axis=1) > 0.0)
+    if not ok.any():
+        return out
+    ws = np.zeros_like(g)
+    ws[1:] = quat_to_rotvec(quat_mul(quat_conj(qs[:-1]), qs[1:])) / dt
+    b = _zero_phase(_fill(np.where(ok[:, None], g - ws, 0.0), ok), bias_tau, dt) if bias_tau > 0.0 \
+        else np.zeros_like(g)
+    w = np.where(ok[:, None], g - b, ws)
+    qi = np.empty_like(qs)
+    K.strapdown(np.ascontiguousarray(qs[0]), np.ascontiguousarray(w), dt, qi)
+    a_i = _fill(np.where(ok[:, None], quat_rotate(qi, np.where(ok[:, None], a, 0.0)), 0.0), ok)
+    v = quat_rotate(quat_conj(qi), _zero_phase(a_i, incl_tau, dt))
+    u = quat_rotate(quat_conj(qs), np.broadcast_to(np.asarray(up, dtype=np.float64), v.shape))
+    r = quat_from_two_vectors(v, u)
+    res = quat_mul(qs, r)
+    out[i0:i1] = res / np.linalg.norm(res, axis=1, keepdims=True)
+    return out
+
+
 def smooth_full(gyr, acc, mag=None, rate: float | None = None, algorithm: str = "madgwick", nmni: bool = True,
-                *, gyr_advance: float | None = None, **params) -> dict:
-    """:func:`smooth` plus the two passes: ``{'q', 'q_forward', 'q_backward' (heading-aligned in 6D),
-    'heading_offset' (rad, 6D; 0 in 9D), 'status_forward', 'status_backward'}``."""
+                *, gyr_advance: float | None = None, incl_tau: float | None = None,
+                incl_advance: float | None = None, bias_tau: float | None = None, **params) -> dict:
+    """:func:`smooth` plus the two passes: ``{'q', 'q_fused' (step 5, before the refinement), 'q_forward',
+    'q_backward' (heading-aligned in 6D), 'heading_offset' (rad, 6D; 0 in 9D), 'status_forward',
+    'status_backward'}``."""
     from .batch import _arr, estimate_full
     from .core import make_config
 
-    sp = SmootherParams.from_dict({} if gyr_advance is None else {"gyr_advance": gyr_advance})
+    given = dict(gyr_advance=gyr_advance, incl_tau=incl_tau, incl_advance=incl_advance, bias_tau=bias_tau)
+    sp = SmootherParams.from_dict({k: v for k, v in given.items() if v is not None})
     if params.get("variant") == "improved":
         # the causal output lead would predict forwards in the forward pass and backwards in the reversed one;
         # the smoother aligns the gyro itself (gyr_advance), so its passes publish the plain state
@@ -129,7 +212,11 @@ def smooth_full(gyr, acc, mag=None, rate: float | None = None, algorithm: str = 
     off = 0.0
     if m is None:
         qb, off = _heading_align(qf, qb)
-    return {"q": _fuse(qf, qb), "q_forward": qf, "q_backward": qb, "heading_offset": off,
+    qs = _fuse(qf, qb)
+    up = quat_rotate(cfg.frame_q, np.array([0.0, 0.0, 1.0]))
+    q = refine_inclination(g, a, qs, rate, incl_tau=sp.incl_tau, incl_advance=sp.incl_advance,
+                           bias_tau=sp.bias_tau, up=up)
+    return {"q": q, "q_fused": qs, "q_forward": qf, "q_backward": qb, "heading_offset": off,
             "status_forward": fw["status"], "status_backward": bw["status"][::-1].copy()}
 
 
