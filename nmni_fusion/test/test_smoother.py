@@ -41,15 +41,73 @@ def _incl_deg(qe, qr):
     return np.degrees(np.arccos(np.clip(np.sum(ve * vr, axis=1), -1, 1)))
 
 
-def _definition(gyr, acc, mag, a, kw):
-    """The smoother written out from its docstring with independent code."""
+def _advance_def(gyr, a):
     n = len(gyr)
     k, f = int(np.floor(a)), a - np.floor(a)
     g2 = np.empty_like(gyr)
     for i in range(n):
-        lo, hi = min(i + k, n - 1), min(i + k + 1, n - 1)
+        lo, hi = min(max(i + k, 0), n - 1), min(max(i + k + 1, 0), n - 1)
         # the same arithmetic as the module (bit-identical: an NMNI gate decision can flip on one ulp)
         g2[i] = gyr[lo] if f == 0.0 or lo == n - 1 else gyr[lo] * (1.0 - f) + gyr[hi] * f
+    return g2
+
+
+def _zero_phase_def(x, tau, dt):
+    """Docstring step 6's low-pass in direct form I: history of each pass = its first sample (steady state)."""
+    fc = np.sqrt(2.0) / (2.0 * np.pi * tau)
+    c = np.tan(np.pi * fc * dt)
+    d = c * c + np.sqrt(2.0) * c + 1.0
+    b = np.array([c * c, 2.0 * c * c, c * c]) / d
+    a1, a2 = 2.0 * (c * c - 1.0) / d, (1.0 - np.sqrt(2.0) * c + c * c) / d
+
+    def one(u):
+        y = np.empty_like(u)
+        x1 = x2 = y1 = y2 = u[0]
+        for i in range(len(u)):
+            y[i] = b[0] * u[i] + b[1] * x1 + b[2] * x2 - a1 * y1 - a2 * y2
+            x2, x1, y2, y1 = x1, u[i], y1, y[i]
+        return y
+
+    return np.stack([one(one(x[:, j])[::-1])[::-1] for j in range(x.shape[1])], axis=1)
+
+
+def _refine_def(gyr, acc, qs, tau, adv, btau, up=(0.0, 0.0, 1.0)):
+    """Docstring step 6 with independent code (all rows valid)."""
+    n, dt = len(qs), 1.0 / RATE
+    g = _advance_def(gyr, adv)
+    ws = np.zeros((n, 3))
+    for k in range(1, n):
+        d = quat_mul(quat_conj(qs[k - 1]), qs[k])
+        d = -d if d[0] < 0 else d
+        s = np.linalg.norm(d[1:])
+        if s > 0:
+            ws[k] = d[1:] / s * 2.0 * np.arctan2(s, d[0]) / dt
+    b = _zero_phase_def(g - ws, btau, dt) if btau > 0 else 0.0 * g
+    w = g - b
+    qi = np.empty((n, 4))
+    qi[0] = qs[0]
+    for k in range(1, n):
+        q = qi[k - 1] + 0.5 * quat_mul(qi[k - 1], np.array([0.0, *w[k]])) * dt
+        qi[k] = q / np.linalg.norm(q)
+    lp = _zero_phase_def(quat_rotate(qi, acc), tau, dt)
+    out = np.empty_like(qs)
+    for k in range(n):
+        v = quat_rotate(quat_conj(qi[k]), lp[k])
+        v /= np.linalg.norm(v)
+        u = quat_rotate(quat_conj(qs[k]), np.asarray(up))
+        r = np.array([1.0 + v @ u, *np.cross(v, u)])
+        q = quat_mul(qs[k], r / np.linalg.norm(r))
+        out[k] = q / np.linalg.norm(q)
+    return out
+
+
+def _definition(gyr, acc, mag, a, kw, incl=None):
+    """The smoother written out from its docstring with independent code; ``incl`` = (incl_tau, incl_advance,
+    bias_tau) of step 6 (None: the module's defaults)."""
+    from nmni_fusion.smoother import SmootherParams
+    incl = incl or (SmootherParams().incl_tau, SmootherParams().incl_advance, SmootherParams().bias_tau)
+    n = len(gyr)
+    g2 = _advance_def(gyr, a)
     kw = dict(kw, mag_tau_clean=kw.get("mag_tau_clean", 0.0))   # the docstring: one heading time constant
     qf = estimate(g2, acc, mag, RATE, **kw)
     grev = np.empty_like(g2)
@@ -68,17 +126,60 @@ def _definition(gyr, acc, mag, a, kw):
         s = 1.0 if np.dot(qf[i], qb[i]) >= 0 else -1.0
         v = qf[i] + s * qb[i]
         out[i] = v / np.linalg.norm(v)
+    if incl[0] > 0:
+        out = _refine_def(gyr, acc, out, *incl)
     return out
 
 
-@pytest.mark.parametrize("a,use_mag", [(0.0, False), (0.5, False), (0.75, True)])
-def test_smoother_equals_its_definition(a, use_mag):
+@pytest.mark.parametrize("a,use_mag,incl", [(0.0, False, (0.0, 0.0, 0.0)), (0.5, False, None),
+                                            (0.75, True, None), (0.5, False, (2.0, -1.0, 0.0))])
+def test_smoother_equals_its_definition(a, use_mag, incl):
     gyr, acc, mag, _ = motion(n=4000, mag=use_mag)
-    q = smooth(gyr, acc, mag, RATE, gyr_advance=a, **KW)
-    ref = _definition(gyr, acc, mag, a, KW)
+    extra = {} if incl is None else dict(incl_tau=incl[0], incl_advance=incl[1], bias_tau=incl[2])
+    q = smooth(gyr, acc, mag, RATE, gyr_advance=a, **extra, **KW)
+    ref = _definition(gyr, acc, mag, a, KW, incl)
     assert q.shape == ref.shape and np.all(np.isfinite(q))
     # the same kernels on the same inputs: agreement to rounding of the (independent) pre/post-processing
+    # (step 6's recursions: ~1e-12 per step over 4000 samples)
     assert np.max(np.abs(q - ref)) < 1e-9
+
+
+def test_refinement_beats_the_fused_passes_and_keeps_their_heading():
+    """Linear acceleration that both passes see: the zero-phase strapdown-frame low-pass of step 6 averages it
+    out better than the fused passes, and the refinement changes the inclination only."""
+    mv = slice(500, 9000 - 500)
+    gyr, acc, _, q = motion()
+    # the synthetic truth's gyro is one sample early (see below): incl_advance = -1 aligns it
+    full = smooth_full(gyr, acc, None, RATE, gyr_advance=-1.0, incl_advance=-1.0, **KW)
+    e_fused = _incl_deg(full["q_fused"][mv], q[mv]).mean()
+    e_ref = _incl_deg(full["q"][mv], q[mv]).mean()
+    assert e_ref < 0.7 * e_fused, (e_ref, e_fused)
+    # the correction q ⊗ q_fused⁻¹ is a rotation about a horizontal world axis (no twist about the vertical):
+    # the heading is the fused passes'
+    d = quat_mul(full["q"], quat_conj(full["q_fused"]))
+    assert np.max(np.abs(d[:, 3])) < 1e-9 and np.max(np.degrees(2 * np.arccos(np.abs(d[mv, 0])))) > 0.1
+    # off: the fused passes unchanged
+    off = smooth_full(gyr, acc, None, RATE, gyr_advance=-1.0, incl_tau=0.0, **KW)
+    assert np.array_equal(off["q"], off["q_fused"]) and np.array_equal(off["q_fused"], full["q_fused"])
+
+
+def test_refinement_bad_rows_and_world_frame():
+    gyr, acc, mag, _ = motion(n=3000, mag=True)
+    ok = smooth_full(gyr, acc, mag, RATE, **KW)
+    gyr[1200] = np.nan
+    acc[1700] = 0.0
+    full = smooth_full(gyr, acc, mag, RATE, **KW)
+    q = full["q"]
+    assert np.all(np.isfinite(q)) and np.allclose(np.linalg.norm(q, axis=1), 1.0, atol=1e-9)
+    # the skipped rows (the passes lose one gyro interval) move the refined estimate no more than the passes
+    # (its residual rate and strapdown-frame acc are interpolated over them, not dropped)
+    e_pass = np.max(_incl_deg(full["q_fused"], ok["q_fused"]))
+    assert e_pass > 0.01 and np.max(_incl_deg(q, ok["q"])) < e_pass + 0.02
+    # NED output: the same orientations in the other frame (the refinement uses the frame's up axis)
+    from imu_driver.common.quaternion import convert_world_frame
+    ned = smooth(gyr, acc, mag, RATE, world_frame="NED", **KW)
+    d = quat_mul(ned, quat_conj(convert_world_frame(q, "NED")))
+    assert np.max(np.degrees(2 * np.arcsin(np.clip(np.linalg.norm(d[:, 1:], axis=1), 0, 1)))) < 1e-5
 
 
 def test_reverse_and_advance_helpers():
@@ -94,7 +195,7 @@ def test_smoother_beats_causal_filter_against_truth():
     mv = slice(500, 9000 - 500)
     # constant bias (calibrated by both passes): the fused estimate beats each pass (their lags cancel)
     gyr, acc, _, q = motion(bias=(0.0, 0.0, 0.0))
-    full = smooth_full(gyr, acc, None, RATE, gyr_advance=0.0, **KW)
+    full = smooth_full(gyr, acc, None, RATE, gyr_advance=0.0, incl_tau=0.0, **KW)
     e_f = _incl_deg(full["q_forward"][mv], q[mv]).mean()
     e_b = _incl_deg(full["q_backward"][mv], q[mv]).mean()
     e_s = _incl_deg(full["q"][mv], q[mv]).mean()
@@ -102,14 +203,14 @@ def test_smoother_beats_causal_filter_against_truth():
     assert e_s < 0.95 * min(e_f, e_b), (e_s, e_f, e_b)
     # the truth integrates ω[k-1] over [k-1, k], the kernels ω[k]: the gyro is one sample early, and the
     # time alignment a = -1 (not +1) removes that
-    e_m1 = _incl_deg(smooth(gyr, acc, None, RATE, gyr_advance=-1.0, **KW)[mv], q[mv]).mean()
-    e_p1 = _incl_deg(smooth(gyr, acc, None, RATE, gyr_advance=1.0, **KW)[mv], q[mv]).mean()
+    e_m1 = _incl_deg(smooth(gyr, acc, None, RATE, gyr_advance=-1.0, incl_tau=0.0, **KW)[mv], q[mv]).mean()
+    e_p1 = _incl_deg(smooth(gyr, acc, None, RATE, gyr_advance=1.0, incl_tau=0.0, **KW)[mv], q[mv]).mean()
     assert e_m1 < 0.9 * e_s < 0.9 * e_p1, (e_m1, e_s, e_p1)
     # a bias step after the forward pass's start-up calibration: the backward pass calibrates on the final
     # rest, the fusion roughly halves the forward error
     gyr, acc, _, q = motion()
     e_f = _incl_deg(estimate(gyr, acc, None, RATE, **KW)[mv], q[mv]).mean()
-    e_s = _incl_deg(smooth(gyr, acc, None, RATE, gyr_advance=0.0, **KW)[mv], q[mv]).mean()
+    e_s = _incl_deg(smooth(gyr, acc, None, RATE, gyr_advance=0.0, incl_tau=0.0, **KW)[mv], q[mv]).mean()
     assert e_s < 0.7 * e_f, (e_s, e_f)
 
 
@@ -122,6 +223,8 @@ def test_smoother_bad_input_is_skipped_and_params_validated():
     assert np.all(np.isfinite(q)) and np.allclose(np.linalg.norm(q, axis=1), 1.0, atol=1e-9)
     with pytest.raises(ParamError, match="gyr_advance"):
         smooth(gyr, acc, None, RATE, gyr_advance=9.0, **KW)
+    with pytest.raises(ParamError, match="incl_tau"):
+        smooth(gyr, acc, None, RATE, incl_tau=-1.0, **KW)
     with pytest.raises(ParamError, match="bogus"):
         smooth(gyr, acc, None, RATE, bogus=1.0, **KW)
     with pytest.raises(ParamError, match="rate"):

@@ -1,6 +1,6 @@
 """Cross-validation of the issue-15 settings on BROAD, with VQF and offlineVQF in the same run (prints tables).
 
-    .venv/bin/python ptu_reference/benchmarks/bench_smoother_cv.py [--data DIR] [--part causal,smoother,lead,hardiron,mag,clean]
+    .venv/bin/python ptu_reference/benchmarks/bench_smoother_cv.py [--data DIR] [--part causal,smoother,incl,lead,hardiron,mag,clean]
 
 * ``causal``: the causal improved defaults.  6D Madgwick: motion_bias_tau × motion_confirm_samples; 9D Mahony:
   mag_tau × magnetic-disturbance rejection (off, or on with mag_norm_th).  Selection by mean total RMSE under the
@@ -10,6 +10,10 @@
   protect it there.
 * ``smoother``: nmni_madgwick_smoother (``nmni_fusion.smoother``) over the grid gyr_advance × β; selection by
   mean 6D inclination RMSE, 6D total RMSE and 9D total RMSE on the training trials.
+* ``incl``: the offline smoother's inclination refinement (``nmni_fusion.smoother`` step 6) over incl_tau ×
+  incl_advance × bias_tau, or off, on the fused passes of the shipped gyr_advance/β; selection by mean 6D
+  inclination, 6D total and 9D total RMSE, unconstrained and constrained by offlineVQF per group (the smoother's
+  peer), and jointly (6D inclination selected, the same selections scored on 9D total).
 * ``lead``: the causal improved variants' ``output_lead`` (0 … 1 sample), Madgwick 6D and Mahony 9D.
 * ``hardiron``: improved NMNI-Mahony/Madgwick 9D with the hard-iron tracker (``nmni_fusion.hardiron``) off, or on
   over mag_hard_iron_vert_th × mag_hard_iron_confirm_time, for mag_tau 12/16/20 s; selection by mean 9D total
@@ -128,9 +132,9 @@ def main(argv=None) -> int:
             o = np.mean([peer[("vqf_offline", mode)][i][metric] for i in idx])
             print(f"| {g} | {len(idx)} | {np.mean(held[idx]):.3f} | {v:.3f} | {o:.3f} |")
 
-    def report(label, per, metric, mode, constrained=False, also=None):
+    def report(label, per, metric, mode, constrained=False, also=None, rule_peer="vqf"):
         gidx = [[i for i, t in enumerate(trials) if g in t.groups] for g in order] if constrained else None
-        r = cv(per, gidx, [m[metric] for m in peer[("vqf", mode)]] if constrained else None, also=also)
+        r = cv(per, gidx, [m[metric] for m in peer[(rule_peer, mode)]] if constrained else None, also=also)
         v = np.mean([m[metric] for m in peer[("vqf", mode)]])
         o = np.mean([m[metric] for m in peer[("vqf_offline", mode)]])
         print(f"\n### {label}: {mode} {metric}\n")
@@ -160,6 +164,48 @@ def main(argv=None) -> int:
             r = report("nmni_madgwick_smoother", per, metric, mode)
             groups_table(f"per group, {mode} {metric}", r["loto_per_trial"], metric, mode)
             out[f"smoother/{mode}/{metric}"] = r["loto"][0]
+    if "incl" in parts:
+        # the smoother's inclination refinement (step 6): the passes (shipped gyr_advance, beta) once per trial,
+        # then incl_tau × incl_advance × bias_tau on their fused estimate (incl_tau 0 = the fused passes)
+        from nmni_fusion.smoother import refine_inclination, smooth_full
+        grid = [(0.0, 0.75, 30.0)] + list(itertools.product((2.0, 3.0, 4.0, 6.0), (0.5, 0.75, 1.0),
+                                                            (10.0, 30.0, 100.0)))
+        res = {}
+        for mode in ("6d", "9d"):
+            for t in trials:
+                full = smooth_full(t.gyr, t.acc, t.mag if mode == "9d" else None, t.rate, "madgwick", True,
+                                   variant="improved", beta=0.02, incl_tau=0.0)
+                for it, ia, bt in grid:
+                    cfg = "off (fused passes)" if it == 0.0 else \
+                        f"incl_tau={it:g}, incl_advance={ia:g}, bias_tau={bt:g}"
+                    q = refine_inclination(t.gyr, t.acc, full["q_fused"], t.rate, incl_tau=it, incl_advance=ia,
+                                           bias_tau=bt)
+                    res.setdefault((cfg, mode), []).append(trial_metrics(q, t, mode))
+        print(f"\n## smoother inclination refinement CV ({len(grid)} configurations, {len(trials)} trials)")
+        per = {}
+        for mode, metric in (("6d", "inclination_rmse_deg"), ("6d", "total_rmse_deg"), ("9d", "total_rmse_deg")):
+            per[(mode, metric)] = {c: [m[metric] for m in res[(c, md)]] for (c, md) in res if md == mode}
+            for constrained in (False, True):
+                tag = "constrained by offlineVQF" if constrained else "unconstrained"
+                r = report(f"nmni_madgwick_smoother, inclination refinement ({tag})", per[(mode, metric)], metric,
+                           mode, constrained=constrained, rule_peer="vqf_offline")
+                groups_table(f"per group, smoother {mode} {metric} (refinement CV, {tag})", r["loto_per_trial"],
+                             metric, mode)
+                out[f"incl/{mode}/{metric}/{'constrained' if constrained else 'unconstrained'}"] = r["loto"][0]
+        # SmootherParams is one default for both modes: the 6D-inclination selection (constrained by offlineVQF)
+        # scored on 9D total too
+        r = report("nmni_madgwick_smoother, inclination refinement (6D inclination selection, constrained by "
+                   "offlineVQF)", per[("6d", "inclination_rmse_deg")], "inclination_rmse_deg", "6d",
+                   constrained=True, rule_peer="vqf_offline")
+        out["incl/joint/6d"] = r["loto"][0]
+        ho = np.array([per[("9d", "total_rmse_deg")][c][j] for j, c in enumerate(r["loto"][1])])
+        print(f"\n9D total with the 6D-selected settings (LOTO): {ho.mean():.3f}")
+        groups_table("per group, smoother 9d total (the 6D-selected settings, LOTO)", ho, "total_rmse_deg", "9d")
+        out["incl/joint/9d"] = float(ho.mean())
+        print("\n| configuration | 6D inclination | 6D total | 9D total |\n|---|---:|---:|---:|")
+        for c in per[("6d", "inclination_rmse_deg")]:
+            print(f"| {c} | {np.mean(per[('6d', 'inclination_rmse_deg')][c]):.3f} | "
+                  f"{np.mean(per[('6d', 'total_rmse_deg')][c]):.3f} | {np.mean(per[('9d', 'total_rmse_deg')][c]):.3f} |")
     if "lead" in parts:
         print("\n## output lead CV (improved variants, causal)")
         for alg, base, mode, metrics in (("madgwick", dict(beta=0.02), "6d", ("total_rmse_deg", "inclination_rmse_deg")),
