@@ -74,8 +74,8 @@ def _peers_on_all_trials(trials):
 def test_issue15_goals_against_vqf_in_the_same_run(trials):
     """The shipped defaults against VQF 2.1.2 on the same trials (the defaults were chosen by cross-validation,
     bench_smoother_cv.py): causal 6D total and inclination <= 0.9 x VQF and rest drift <= 0.02 deg/min, causal 9D
-    total <= 0.9 x VQF; the offline smoother below offlineVQF on 6D inclination and 9D total.  Margins here are the
-    measured ones less a little (figures: 0.88 / 0.73 / 0.013 / 0.77; smoother 0.38 vs 0.48, 1.50 vs 1.76)."""
+    total <= 0.9 x VQF.  Margins here are the measured ones less a little (figures: 0.88 / 0.73 / 0.013 / 0.77).
+    The offline smoother: test_issue15_smoother_against_offline_vqf_overall_and_per_group."""
     peers = _peers_on_all_trials(trials)
     kw = dict(nmni=True, variant="improved")
     v6 = _peer_mean(trials, peers.run_vqf, "6d")
@@ -86,12 +86,28 @@ def test_issue15_goals_against_vqf_in_the_same_run(trials):
     assert m6["inclination_rmse_deg"] <= 0.9 * v6["inclination_rmse_deg"], (m6, v6)
     assert m6["rest_drift_deg_per_min"] <= 0.02, m6
     assert m9["total_rmse_deg"] <= 0.9 * v9["total_rmse_deg"], (m9, v9)
-    o6 = _peer_mean(trials, peers.run_vqf_offline, "6d")
-    o9 = _peer_mean(trials, peers.run_vqf_offline, "9d")
-    s6 = _mean(trials, "6d", algorithm="madgwick", beta=0.02, offline=True, gyr_advance=0.5, **kw)
-    s9 = _mean(trials, "9d", algorithm="madgwick", beta=0.02, offline=True, gyr_advance=0.5, **kw)
-    assert s6["inclination_rmse_deg"] < 0.9 * o6["inclination_rmse_deg"], (s6, o6)
-    assert s9["total_rmse_deg"] < 0.95 * o9["total_rmse_deg"], (s9, o9)
+
+
+def test_issue15_smoother_against_offline_vqf_overall_and_per_group(trials):
+    """The shipped offline smoother (nmni_madgwick_smoother, SmootherParams defaults chosen by cross-validation)
+    against offlineVQF on the same trials: 6D inclination and 9D total RMSE below it on the mean (measured 0.315
+    vs 0.483, 1.478 vs 1.764) and no trials.json group more than 10 % behind it (worst measured: 6D inclination
+    vibration 0.94x, 9D total attached_magnet 1.05x; without the inclination refinement 6D tapping was 1.30x)."""
+    peers = _peers_on_all_trials(trials)
+    groups = sorted({g for t in trials for g in t.groups})
+    for mode, metric, bound in (("6d", "inclination_rmse_deg", 0.75), ("9d", "total_rmse_deg", 0.9)):
+        ours, peer = [], []
+        for t in trials:
+            m = t.mag if mode == "9d" else None
+            q = estimate(t.gyr, t.acc, m, t.rate, algorithm="madgwick", nmni=True, variant="improved", beta=0.02,
+                         offline=True)
+            ours.append(broad.trial_metrics(q, t, mode)[metric])
+            peer.append(broad.trial_metrics(peers.run_vqf_offline(t.gyr, t.acc, m, t.rate), t, mode)[metric])
+        assert np.mean(ours) < bound * np.mean(peer), (mode, metric, np.mean(ours), np.mean(peer))
+        ratio = {g: np.mean([ours[i] for i, t in enumerate(trials) if g in t.groups])
+                 / np.mean([peer[i] for i, t in enumerate(trials) if g in t.groups]) for g in groups}
+        bad = {g: round(r, 3) for g, r in ratio.items() if r > 1.10}
+        assert not bad, (mode, metric, bad)
 
 
 def test_issue15_no_group_more_than_10_percent_behind_vqf(trials):

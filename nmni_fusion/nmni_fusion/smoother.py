@@ -65,14 +65,14 @@ class SmootherParams(ParamSpec):
     gyr_advance: float = param(0.5, "offline smoother: advance of the gyro signal against the accelerometer "
                                     "before both passes (linear interpolation; 0 = none)", unit="samples",
                                min=-5.0, max=5.0)
-    incl_tau: float = param(3.0, "offline smoother: time constant of the zero-phase 2nd-order Butterworth "
+    incl_tau: float = param(4.0, "offline smoother: time constant of the zero-phase 2nd-order Butterworth "
                                  "low-pass of the specific force in the gyro-strapdown frame that sets the final "
                                  "inclination (step 6; cut-off √2/(2π·τ) per direction, as VQF's tauAcc; 0 = off: "
                                  "the fused passes' inclination)", unit="s", min=0.0, max=1e3)
     incl_advance: float = param(0.75, "offline smoother: advance of the gyro signal against the accelerometer in "
                                       "the strapdown of the inclination refinement (step 6)", unit="samples",
                                 min=-5.0, max=5.0)
-    bias_tau: float = param(30.0, "offline smoother: time constant of the zero-phase low-pass of the residual rate "
+    bias_tau: float = param(100.0, "offline smoother: time constant of the zero-phase low-pass of the residual rate "
                                   "(gyro minus the fused passes' rate) that gives the gyro bias of the strapdown "
                                   "of step 6 (0 = no bias removal)", unit="s", min=0.0, max=1e6)
 
