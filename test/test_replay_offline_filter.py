@@ -31,13 +31,20 @@ def test_smoother_via_imu_replay_offline(tmp_path, capsys):
     ref = run_variant("nmni_madgwick_smoother", arrays)
     assert np.allclose(z["_filter__q"], ref["q"], atol=1e-12) and np.all(np.isfinite(z["_filter__q"]))
     # accuracy against the bag's reference (ptu/orientation): the smoother over the thesis NMNI-Madgwick beats
-    # the causal filter (the improved variants need 1000 start-up rest samples, longer than this bag's rest)
+    # the causal filter (the improved variants need 1000 start-up rest samples, longer than this bag's rest).
+    # The gyro-accelerometer time alignment is a property of the IMU: the simulated LSM9DS1 samples the rate and
+    # the specific force at each stamp, so interval [k-1, k] has the rate of its midpoint (advance -0.5 samples);
+    # the defaults (1 / 0.75) are BROAD's IMU, chosen by cross-validation there
     from nmni_fusion.batch import estimate
     imu, qr = arrays["imu/data_raw"], arrays["ptu/orientation"]["q"]
     fwd = estimate(imu["gyr"], imu["acc"], None, ref["rate"], algorithm="madgwick", nmni=True)
-    sm = estimate(imu["gyr"], imu["acc"], None, ref["rate"], algorithm="madgwick", nmni=True, offline=True)
-    e_f, e_s = np.median(_incl_deg(fwd, qr)), np.median(_incl_deg(sm, qr))
-    assert e_s < 0.8 * e_f and e_s < 0.3, (e_s, e_f)
+    sim = dict(gyr_advance=-0.5, incl_advance=-0.5)
+    sm = estimate(imu["gyr"], imu["acc"], None, ref["rate"], algorithm="madgwick", nmni=True, offline=True, **sim)
+    fused = estimate(imu["gyr"], imu["acc"], None, ref["rate"], algorithm="madgwick", nmni=True, offline=True,
+                     incl_tau=0.0, **sim)
+    e_f, e_s, e_p = (np.median(_incl_deg(q, qr)) for q in (fwd, sm, fused))
+    # measured: forward 0.300°, fused passes 0.153°, with the inclination refinement 0.034°
+    assert e_s < 0.5 * e_p and e_p < 0.8 * e_f and e_s < 0.1, (e_s, e_p, e_f)
 
 
 def test_filter_errors_are_one_line(capsys):

@@ -62,7 +62,7 @@ __all__ = ["SmootherParams", "smooth", "smooth_full", "advance", "reverse_gyr", 
 @dataclass(frozen=True)
 class SmootherParams(ParamSpec):
     """Offline forward-backward smoother (``nmni_fusion.smoother``)."""
-    gyr_advance: float = param(0.5, "offline smoother: advance of the gyro signal against the accelerometer "
+    gyr_advance: float = param(1.0, "offline smoother: advance of the gyro signal against the accelerometer "
                                     "before both passes (linear interpolation; 0 = none)", unit="samples",
                                min=-5.0, max=5.0)
     incl_tau: float = param(4.0, "offline smoother: time constant of the zero-phase 2nd-order Butterworth "

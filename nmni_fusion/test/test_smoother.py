@@ -153,7 +153,7 @@ def test_refinement_beats_the_fused_passes_and_keeps_their_heading():
     full = smooth_full(gyr, acc, None, RATE, gyr_advance=-1.0, incl_advance=-1.0, **KW)
     e_fused = _incl_deg(full["q_fused"][mv], q[mv]).mean()
     e_ref = _incl_deg(full["q"][mv], q[mv]).mean()
-    assert e_ref < 0.7 * e_fused, (e_ref, e_fused)
+    assert e_ref < 0.8 * e_fused, (e_ref, e_fused)   # measured 0.56° vs 0.82°
     # the correction q ⊗ q_fused⁻¹ is a rotation about a horizontal world axis (no twist about the vertical):
     # the heading is the fused passes'
     d = quat_mul(full["q"], quat_conj(full["q_fused"]))

@@ -9,7 +9,8 @@
   single trial (tapping, vibration here) is absent from the training set of its own trial, so the rule cannot
   protect it there.
 * ``smoother``: nmni_madgwick_smoother (``nmni_fusion.smoother``) over the grid gyr_advance × β; selection by
-  mean 6D inclination RMSE, 6D total RMSE and 9D total RMSE on the training trials.
+  mean 6D inclination RMSE, 6D total RMSE and 9D total RMSE on the training trials, and jointly (one default for
+  both modes: the mean of a trial's 6D and 9D total RMSE), the joint selections scored on each metric.
 * ``incl``: the offline smoother's inclination refinement (``nmni_fusion.smoother`` step 6) over incl_tau ×
   incl_advance × bias_tau, or off, on the fused passes of the shipped gyr_advance/β; selection by mean 6D
   inclination, 6D total and 9D total RMSE, unconstrained and constrained by offlineVQF per group (the smoother's
@@ -151,7 +152,7 @@ def main(argv=None) -> int:
     out = {}
     if "smoother" in parts:
         kw = dict(algorithm="madgwick", nmni=True, variant="improved", offline=True)
-        grid = list(itertools.product((0.0, 0.25, 0.5, 0.75, 1.0), (0.02, 0.05, 0.1)))
+        grid = list(itertools.product((0.0, 0.25, 0.5, 0.75, 1.0, 1.25), (0.02, 0.05, 0.1)))
         res = {}
         for a, b in grid:
             cfg = f"gyr_advance={a:g}, beta={b:g}"
@@ -164,6 +165,23 @@ def main(argv=None) -> int:
             r = report("nmni_madgwick_smoother", per, metric, mode)
             groups_table(f"per group, {mode} {metric}", r["loto_per_trial"], metric, mode)
             out[f"smoother/{mode}/{metric}"] = r["loto"][0]
+        # SmootherParams and the variant's β are one default for 6D and 9D: the mean of the two total RMSEs of a
+        # trial (with the inclination refinement the passes set the heading; 6D inclination hardly depends on them)
+        joint = {c: [0.5 * (a6["total_rmse_deg"] + a9["total_rmse_deg"]) for a6, a9 in zip(res[(c, "6d")],
+                                                                                     res[(c, "9d")])]
+                 for (c, md) in res if md == "6d"}
+        r = report("nmni_madgwick_smoother, joint (mean of 6D and 9D total per trial)", joint, "total_rmse_deg",
+                   "6d")
+        for mode, metric in (("6d", "inclination_rmse_deg"), ("6d", "total_rmse_deg"), ("9d", "total_rmse_deg")):
+            ho = np.array([[m[metric] for m in res[(c, mode)]][j] for j, c in enumerate(r["loto"][1])])
+            print(f"\njoint selections scored on {mode} {metric} (LOTO): {ho.mean():.3f}")
+            groups_table(f"per group, smoother {mode} {metric} (joint selection, LOTO)", ho, metric, mode)
+            out[f"smoother/joint/{mode}/{metric}"] = float(ho.mean())
+        print("\n| configuration | 6D inclination | 6D total | 9D total |\n|---|---:|---:|---:|")
+        for c in joint:
+            print(f"| {c} | {np.mean([m['inclination_rmse_deg'] for m in res[(c, '6d')]]):.3f} | "
+                  f"{np.mean([m['total_rmse_deg'] for m in res[(c, '6d')]]):.3f} | "
+                  f"{np.mean([m['total_rmse_deg'] for m in res[(c, '9d')]]):.3f} |")
     if "incl" in parts:
         # the smoother's inclination refinement (step 6): the passes (shipped gyr_advance, beta) once per trial,
         # then incl_tau × incl_advance × bias_tau on their fused estimate (incl_tau 0 = the fused passes)
