@@ -91,7 +91,7 @@ def test_issue15_goals_against_vqf_in_the_same_run(trials):
 def test_issue15_smoother_against_offline_vqf_overall_and_per_group(trials):
     """The shipped offline smoother (nmni_madgwick_smoother, SmootherParams defaults chosen by cross-validation)
     against offlineVQF on the same trials: 6D inclination and 9D total RMSE below it on the mean (measured 0.315
-    vs 0.483, 1.478 vs 1.764) and no trials.json group more than 10 % behind it (worst measured: 6D inclination
+    vs 0.483, 1.420 vs 1.764) and no trials.json group more than 10 % behind it (worst measured: 6D inclination
     vibration 0.94x, 9D total attached_magnet 1.05x; without the inclination refinement 6D tapping was 1.30x)."""
     peers = _peers_on_all_trials(trials)
     groups = sorted({g for t in trials for g in t.groups})
