@@ -4,6 +4,7 @@ call on the same arrays and track the bag's reference."""
 import os
 
 import numpy as np
+import pytest
 
 from imu_driver.bagio import read_arrays
 from imu_driver.common.quaternion import quat_conj, quat_rotate
@@ -45,6 +46,33 @@ def test_smoother_via_imu_replay_offline(tmp_path, capsys):
     e_f, e_s, e_p = (np.median(_incl_deg(q, qr)) for q in (fwd, sm, fused))
     # measured: forward 0.300°, fused passes 0.153°, with the inclination refinement 0.034°
     assert e_s < 0.5 * e_p and e_p < 0.8 * e_f and e_s < 0.1, (e_s, e_p, e_f)
+
+
+def test_filter_params_override_the_variant(tmp_path, capsys):
+    """--filter-param: the simulated IMU's time alignment given on the command line (see above) equals the batch
+    call with the same parameters and beats the BROAD defaults on this bag."""
+    out = tmp_path / "x.npz"
+    sim = ["--filter-param", "gyr_advance=-0.5", "--filter-param", "incl_advance=-0.5"]
+    assert main([BAG, "--offline", "--filter", "nmni_madgwick_smoother", *sim, "--export", str(out)]) == 0
+    arrays = read_arrays(BAG)
+    ref = run_variant("nmni_madgwick_smoother", arrays, params=dict(gyr_advance=-0.5, incl_advance=-0.5))
+    q = np.load(out)["_filter__q"]
+    assert np.allclose(q, ref["q"], atol=1e-12)
+    qr = arrays["ptu/orientation"]["q"]
+    default = run_variant("nmni_madgwick_smoother", arrays)["q"]
+    assert np.median(_incl_deg(q, qr)) < 0.5 * np.median(_incl_deg(default, qr))
+
+
+@pytest.mark.parametrize("args,msg", [
+    (["--filter", "nmni_madgwick_smoother", "--filter-param", "bogus=1"], "bogus"),
+    (["--filter", "nmni_madgwick_smoother", "--filter-param", "incl_tau=-1"], "incl_tau"),
+    (["--filter", "nmni_madgwick_smoother", "--filter-param", "gyr_advance"], "expected NAME=VALUE"),
+    (["--filter-param", "gyr_advance=1"], "--filter-param needs --filter"),
+])
+def test_filter_param_errors_are_one_line(capsys, args, msg):
+    assert main([BAG, "--offline", *args]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("imu-replay: error:") and msg in err[0], err
 
 
 def test_filter_errors_are_one_line(capsys):

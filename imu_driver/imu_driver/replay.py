@@ -220,14 +220,15 @@ def offline_filters() -> dict:
     return out
 
 
-def _run_filter(name: str, arrays: dict) -> str:
-    """Run filter ``name`` (or list them for ``'list'``); the result is kept in ``arrays['_filter']``."""
+def _run_filter(name: str, arrays: dict, params: dict | None = None) -> str:
+    """Run filter ``name`` with ``params`` overriding its parameters (or list the filters for ``'list'``); the
+    result is kept in ``arrays['_filter']``."""
     fl = offline_filters()
     if name == "list":
         return "\n".join(f"  {n:28s} {d}" for n, (_, d) in fl.items()) or "  (no filter plugin installed)"
     if name not in fl:
         raise ValueError(f"unknown filter {name!r}; known: {', '.join(fl) or '(no filter plugin installed)'}")
-    r = fl[name][0](arrays)
+    r = fl[name][0](arrays, **(params or {}))
     q = np.asarray(r["q"], dtype=float)
     arrays["_filter"] = {"t": np.asarray(r["t"], dtype=float), "q": q}
     ok = np.all(np.isfinite(q), axis=1)
@@ -248,16 +249,17 @@ def bags_in_folder(folder) -> list[Path]:
 
 
 def offline_bag(task) -> tuple[str, list[str]]:
-    """One bag of a folder run: ``(bag, topics, filter or None, export .npz path or None)`` -> ``(summary text,
-    corruption lines)``.  Reads (and writes the export) where it runs, e.g. in a Dask worker; returns only text."""
-    bag, topics, filt, export = task
+    """One bag of a folder run: ``(bag, topics, filter or None, export .npz path or None, filter params)`` ->
+    ``(summary text, corruption lines)``.  Reads (and writes the export) where it runs, e.g. in a Dask worker;
+    returns only text."""
+    bag, topics, filt, export, params = task
     info = bag_info(bag)
     if info.messages == 0:
         raise BagError(f"{bag}: no complete message in the file")
     text, arrays = _summary(bag, topics)
     text += "".join(f"\nimu-replay: note: {note}" for note in info.problems())
     if filt:
-        text += "\n" + _run_filter(filt, arrays)
+        text += "\n" + _run_filter(filt, arrays, params)
     if export:
         flat = {f"{t.replace('/', '__')}__{k}": v for t, a in arrays.items() for k, v in a.items()
                 if isinstance(v, np.ndarray)}
@@ -274,7 +276,7 @@ def _offline_folder(ns, topics, bags) -> int:
     if ns.export:
         Path(ns.export).mkdir(parents=True, exist_ok=True)
     tasks = [(str(b), topics, ns.filter, str(Path(ns.export) / f"{b.stem if b.is_file() else b.name}.npz")
-              if ns.export else None) for b in bags]
+              if ns.export else None, ns.filter_params) for b in bags]
     try:
         settings = dask_settings(ns)
         it = (map_tasks(offline_bag, tasks, settings, names=[str(b) for b in bags]) if settings
@@ -292,6 +294,21 @@ def _offline_folder(ns, topics, bags) -> int:
         print(f"imu-replay: error: corrupt: {corrupt[0]}{more}", file=sys.stderr)
         return EXIT_CORRUPT
     return 0
+
+
+def _filter_params(items: list[str], filt: str | None) -> dict:
+    """``["gyr_advance=-0.5"]`` -> ``{"gyr_advance": -0.5}`` (names and values are validated by the filter)."""
+    from .common.params import parse_value
+
+    if items and not filt:
+        raise ValueError("--filter-param needs --filter")
+    out = {}
+    for item in items:
+        name, sep, v = item.partition("=")
+        if not sep or not name.strip() or not v.strip():
+            raise ValueError(f"bad --filter-param {item!r}; expected NAME=VALUE")
+        out[name.strip()] = parse_value(v)
+    return out
 
 
 def _fail(prog: str, msg: str) -> int:
@@ -332,10 +349,18 @@ def main(args=None) -> int:
                     help="with --offline: run a named orientation filter over imu/data_raw (+ imu/mag) from an "
                          "installed plugin (nmni_fusion: its variants, e.g. nmni_madgwick_smoother); "
                          "'--filter list' lists them")
+    ap.add_argument("--filter-param", action="append", default=[], metavar="NAME=VALUE",
+                    help="with --filter: override one parameter of the filter (repeatable), e.g. "
+                         "gyr_advance=-0.5 for the smoother on an IMU whose gyro/accelerometer time alignment "
+                         "differs from BROAD's")
     from .common.dask_map import add_dask_options
     add_dask_options(ap)
     ns = ap.parse_args(argv)
     topics = [t.strip() for t in ns.topics.split(",")] if ns.topics else None
+    try:
+        ns.filter_params = _filter_params(ns.filter_param, ns.filter)
+    except ValueError as e:
+        return _fail("imu-replay", str(e))
     if not ns.rate > 0:
         return _fail("imu-replay", f"--rate must be > 0, got {ns.rate}")
     folder = bags_in_folder(ns.bag) if ns.offline else []
@@ -352,7 +377,7 @@ def main(args=None) -> int:
             text, arrays = _summary(ns.bag, topics)
             print(text)
             if ns.filter:
-                text = _run_filter(ns.filter, arrays)
+                text = _run_filter(ns.filter, arrays, ns.filter_params)
                 print(text)
             if ns.export:
                 flat = {f"{t.replace('/', '__')}__{k}": v for t, a in arrays.items() for k, v in a.items()

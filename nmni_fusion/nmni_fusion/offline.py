@@ -23,9 +23,12 @@ def _rate(t: np.ndarray) -> float:
     return 1.0 / float(np.median(d))
 
 
-def run_variant(name: str, arrays: dict, imu_topic: str = "imu/data_raw", mag_topic: str = "imu/mag") -> dict:
+def run_variant(name: str, arrays: dict, imu_topic: str = "imu/data_raw", mag_topic: str = "imu/mag",
+                params: dict | None = None) -> dict:
     """Run variant ``name`` over the arrays of :func:`imu_driver.bagio.read_arrays`; returns ``{'t', 'q' (N,4)
-    wxyz, 'mode', 'rate'}``.  9D when the variant supports it and ``mag_topic`` is present (each IMU sample takes
+    wxyz, 'mode', 'rate'}``.  ``params``: parameters overriding the variant's (``imu-replay --filter-param``;
+    e.g. the smoother's ``gyr_advance``/``incl_advance`` for an IMU whose time alignment differs from BROAD's;
+    an unknown name or a bad value raises :class:`imu_driver.common.params.ParamError`).  9D when the variant supports it and ``mag_topic`` is present (each IMU sample takes
     the latest magnetometer sample not newer than it; earlier samples are 6D-only rows → NaN-free 6D start)."""
     vs = _variants()
     if name not in vs:
@@ -45,10 +48,11 @@ def run_variant(name: str, arrays: dict, imu_topic: str = "imu/data_raw", mag_to
         m[idx < 0] = np.nan  # no magnetometer sample yet: the kernels fall back to 6D for that row
         mag, mode = m, "9d"
     from .batch import estimate
-    q = estimate(imu["gyr"], imu["acc"], mag, rate, **kw)
+    q = estimate(imu["gyr"], imu["acc"], mag, rate, **{**kw, **(params or {})})
     return {"t": t, "q": q, "mode": mode, "rate": rate}
 
 
 def plugin() -> dict:
-    """``{name: (callable(arrays) -> result dict, description)}`` for imu-replay."""
-    return {n: ((lambda arrays, _n=n: run_variant(_n, arrays)), d) for n, (kw, m, d) in _variants().items()}
+    """``{name: (callable(arrays, **params) -> result dict, description)}`` for imu-replay."""
+    return {n: ((lambda arrays, _n=n, **params: run_variant(_n, arrays, params=params)), d)
+            for n, (kw, m, d) in _variants().items()}

@@ -21,7 +21,7 @@ import math
 from dataclasses import dataclass, field, fields
 from typing import Any, Callable, Iterable, Mapping, Sequence
 
-__all__ = ["param", "ParamSpec", "ParamInfo", "ParamError", "Alias", "loaded_spec_infos"]
+__all__ = ["param", "ParamSpec", "ParamInfo", "ParamError", "Alias", "loaded_spec_infos", "parse_value"]
 
 
 class ParamError(ValueError):
@@ -278,3 +278,16 @@ def loaded_spec_infos():
             continue
         for i in infos:
             yield c, i
+
+
+def parse_value(s: str):
+    """A command-line value: ``true``/``false`` -> bool, an integer literal -> int, a number -> float, anything
+    else the stripped string (the ParamSpec then validates type and range)."""
+    s = s.strip()
+    if s.lower() in ("true", "false"):
+        return s.lower() == "true"
+    try:
+        v = float(s)
+    except ValueError:
+        return s
+    return int(v) if (v.is_integer() and "." not in s and "e" not in s.lower()) else v

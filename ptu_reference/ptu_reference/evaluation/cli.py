@@ -80,7 +80,7 @@ def _set_params(items: list[str], algos) -> dict[str, dict]:
     """``["nmni_madgwick.beta=0.008"]`` -> ``{"nmni_madgwick": {"beta": 0.008}}`` (validated on a tiny run)."""
     import numpy as np
 
-    from .tune import _num
+    from imu_driver.common.params import parse_value
 
     by = {a.name: a for a in algos}
     out: dict[str, dict] = {}
@@ -91,7 +91,7 @@ def _set_params(items: list[str], algos) -> dict[str, dict]:
         algo, name = lhs.split(".", 1)
         if algo not in by:
             raise CliError(f"--set {item!r}: algorithm {algo!r} is not selected (--algos)")
-        out.setdefault(algo, {})[name] = _num(v, name)
+        out.setdefault(algo, {})[name] = parse_value(v)
     for algo, kw in out.items():  # fail fast, one line, before the long run
         z = np.zeros((4, 3))
         z[:, 2] = 9.81

@@ -15,6 +15,8 @@ from typing import Any
 
 import numpy as np
 
+from imu_driver.common.params import parse_value
+
 from .broad import mean_metrics
 from .runner import Algorithm, _task, warm_up
 
@@ -37,17 +39,6 @@ DEFAULT_GRIDS: dict[str, dict[str, list]] = {
 }
 
 
-def _num(s: str, name: str):
-    s = s.strip()
-    if s.lower() in ("true", "false"):
-        return s.lower() == "true"
-    try:
-        v = float(s)
-    except ValueError:
-        return s
-    return int(v) if (v.is_integer() and "." not in s and "e" not in s.lower()) else v
-
-
 def parse_grid(items: list[str]) -> dict[str, list]:
     """``["beta=0.1,0.2", "kp=0.1:1:5:log"]`` -> ``{"beta": [0.1, 0.2], "kp": [...]}``."""
     grid: dict[str, list] = {}
@@ -67,7 +58,7 @@ def parse_grid(items: list[str]) -> dict[str, list]:
             vals = np.geomspace(lo, hi, n) if len(parts) > 3 and parts[3] == "log" else np.linspace(lo, hi, n)
             grid[name] = [float(v) for v in vals]
         else:
-            grid[name] = [_num(v, name) for v in spec.split(",") if v.strip()]
+            grid[name] = [parse_value(v) for v in spec.split(",") if v.strip()]
         if not grid[name]:
             raise TuneError(f"bad --grid {item!r}; no values")
     return grid
