@@ -63,6 +63,24 @@ def test_filter_params_override_the_variant(tmp_path, capsys):
     assert np.median(_incl_deg(q, qr)) < 0.5 * np.median(_incl_deg(default, qr))
 
 
+@pytest.mark.parametrize("name", ["nmni_madgwick_smoother", "nmni_madgwick"])
+def test_absurd_bag_values_are_skipped_and_counted(name):
+    """A bus glitch in a bag (finite 1e30 rate / specific force) is skipped by the offline filters and counted,
+    not averaged into the estimate (the smoother's refinement sums the specific force over ±10 s)."""
+    arrays = read_arrays(BAG)
+    clean = run_variant(name, arrays)
+    imu = arrays["imu/data_raw"]
+    imu["gyr"] = np.array(imu["gyr"], dtype=float)
+    imu["acc"] = np.array(imu["acc"], dtype=float)
+    imu["gyr"][1500] = [1e30, 0.0, 0.0]
+    imu["acc"][2500] = [0.0, 0.0, -1e30]
+    r = run_variant(name, arrays)
+    assert clean["implausible"] == 0 and r["implausible"] == 2
+    assert np.all(np.isfinite(r["q"]))
+    # two skipped samples of 4195: the estimate stays close to the clean one
+    assert np.percentile(_incl_deg(r["q"], clean["q"]), 99) < 0.5
+
+
 @pytest.mark.parametrize("args,msg", [
     (["--filter", "nmni_madgwick_smoother", "--filter-param", "bogus=1"], "bogus"),
     (["--filter", "nmni_madgwick_smoother", "--filter-param", "incl_tau=-1"], "incl_tau"),

@@ -234,8 +234,10 @@ def _run_filter(name: str, arrays: dict, params: dict | None = None) -> str:
     ok = np.all(np.isfinite(q), axis=1)
     from .common.quaternion import quat_to_rpy
     last = np.degrees(quat_to_rpy(q[ok][-1])) if ok.any() else np.full(3, np.nan)
-    return (f"filter {name} ({r['mode']}, {r['rate']:.2f} Hz): {len(q)} orientations, {int(ok.sum())} finite; "
-            f"last roll/pitch/yaw {last[0]:.2f} {last[1]:.2f} {last[2]:.2f} deg")
+    bad = int(r.get("implausible", 0))
+    return (f"filter {name} ({r['mode']}, {r['rate']:.2f} Hz): {len(q)} orientations, {int(ok.sum())} finite"
+            + (f", {bad} input rows skipped as implausible" if bad else "")
+            + f"; last roll/pitch/yaw {last[0]:.2f} {last[1]:.2f} {last[2]:.2f} deg")
 
 
 def bags_in_folder(folder) -> list[Path]:

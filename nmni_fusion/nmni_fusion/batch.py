@@ -76,9 +76,7 @@ def estimate_full(gyr, acc, mag=None, rate: float | None = None, algorithm: str 
     use_mag = mag is not None
     mag = _arr("mag", mag, n) if use_mag else np.zeros((1, 3))
     if plausibility is not None:
-        ok = plausibility.mask_gyro(gyr) & plausibility.mask_acc(acc)
-        if use_mag:
-            ok &= plausibility.mask_mag(mag)
+        ok = plausibility.mask_rows(gyr, acc, mag if use_mag else None)
         if not ok.all():
             gyr = gyr.copy()
             gyr[~ok] = np.nan   # the kernel skips a non-finite row without touching the state

@@ -26,7 +26,9 @@ def _rate(t: np.ndarray) -> float:
 def run_variant(name: str, arrays: dict, imu_topic: str = "imu/data_raw", mag_topic: str = "imu/mag",
                 params: dict | None = None) -> dict:
     """Run variant ``name`` over the arrays of :func:`imu_driver.bagio.read_arrays`; returns ``{'t', 'q' (N,4)
-    wxyz, 'mode', 'rate'}``.  ``params``: parameters overriding the variant's (``imu-replay --filter-param``;
+    wxyz, 'mode', 'rate', 'implausible'}``.  Rows with an absurd finite value (beyond
+    :data:`imu_driver.common.plausibility.WIDE`: a bag's messages are in SI units, the magnetometer in tesla) are
+    skipped and counted in ``'implausible'``.  ``params``: parameters overriding the variant's (``imu-replay --filter-param``;
     e.g. the smoother's ``gyr_advance``/``incl_advance`` for an IMU whose time alignment differs from BROAD's;
     an unknown name or a bad value raises :class:`imu_driver.common.params.ParamError`).  9D when the variant supports it and ``mag_topic`` is present (each IMU sample takes
     the latest magnetometer sample not newer than it; earlier samples are 6D-only rows → NaN-free 6D start)."""
@@ -47,9 +49,12 @@ def run_variant(name: str, arrays: dict, imu_topic: str = "imu/data_raw", mag_to
         m = np.asarray(arrays[mag_topic]["mag"], dtype=float)[np.clip(idx, 0, None)]
         m[idx < 0] = np.nan  # no magnetometer sample yet: the kernels fall back to 6D for that row
         mag, mode = m, "9d"
+    from imu_driver.common.plausibility import WIDE, Plausibility
+
     from .batch import estimate
-    q = estimate(imu["gyr"], imu["acc"], mag, rate, **{**kw, **(params or {})})
-    return {"t": t, "q": q, "mode": mode, "rate": rate}
+    pl = Plausibility(WIDE)
+    q = estimate(imu["gyr"], imu["acc"], mag, rate, plausibility=pl, **{**kw, **(params or {})})
+    return {"t": t, "q": q, "mode": mode, "rate": rate, "implausible": pl.total}
 
 
 def plugin() -> dict:

@@ -41,7 +41,8 @@ Definition (what :func:`smooth` computes; ``test_smoother.py`` checks it against
 With ``variant='improved'`` both passes run with ``output_lead = 0`` (the time alignment is step 1's job) and
 ``mag_tau_clean = 0`` (one heading time constant, mag_tau) unless they are given.  Non-finite input rows are
 skipped by both passes exactly as :func:`nmni_fusion.batch.estimate` skips them (the interpolation of step 1
-makes the neighbouring row non-finite too, so it is skipped as well).
+makes the neighbouring row non-finite too, so it is skipped as well); so are rows with an implausible finite
+value (:func:`smooth_full`'s ``plausibility``; without one, beyond the widest MEMS ranges), counted once.
 The defaults of ``gyr_advance``, ``incl_tau``, ``incl_advance`` and ``bias_tau`` were chosen by cross-validation
 on BROAD (2-fold and leave-one-trial-out, see README); ``gyr_advance=0, incl_tau=0`` gives the plain
 forward-backward average.
@@ -53,6 +54,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from imu_driver.common.params import ParamSpec, param
+from imu_driver.common.plausibility import WIDE, Plausibility
 from imu_driver.common.quaternion import (quat_conj, quat_from_axis_angle, quat_from_two_vectors, quat_mul,
                                           quat_rotate, quat_to_rotvec)
 
@@ -181,12 +183,33 @@ def refine_inclination(gyr, acc, q, rate: float, *, incl_tau: float, incl_advanc
     return out
 
 
+def _screen(g, a, m, plausibility) -> tuple[np.ndarray, np.ndarray, int]:
+    """``g``, ``a`` with the rows of implausible finite values set to NaN (both passes and the refinement then skip
+    them; the kernels' acc low-pass would otherwise carry a 1e30 for seconds), and their count.  Without a
+    ``plausibility``: :data:`imu_driver.common.plausibility.WIDE` (absurd values only); the magnetometer is
+    screened only with a given one (its unit is the caller's)."""
+    pl = plausibility if plausibility is not None else Plausibility(WIDE)
+    ok = pl.mask_rows(g, a, m if plausibility is not None else None)
+    if ok.all():
+        return g, a, 0
+    g, a = g.copy(), a.copy()
+    g[~ok] = np.nan
+    a[~ok] = np.nan
+    return g, a, int(np.count_nonzero(~ok))
+
+
 def smooth_full(gyr, acc, mag=None, rate: float | None = None, algorithm: str = "madgwick", nmni: bool = True,
                 *, gyr_advance: float | None = None, incl_tau: float | None = None,
-                incl_advance: float | None = None, bias_tau: float | None = None, **params) -> dict:
+                incl_advance: float | None = None, bias_tau: float | None = None, plausibility=None,
+                **params) -> dict:
     """:func:`smooth` plus the two passes: ``{'q', 'q_fused' (step 5, before the refinement), 'q_forward',
     'q_backward' (heading-aligned in 6D), 'heading_offset' (rad, 6D; 0 in 9D), 'status_forward',
-    'status_backward'}``."""
+    'status_backward', 'implausible' (rows skipped for an implausible finite value)}``.
+
+    ``plausibility`` (an :class:`imu_driver.common.plausibility.Plausibility`, optional, as for
+    :func:`nmni_fusion.batch.estimate_full`): rows with an implausible gyro / acc / mag value are skipped by both
+    passes and the refinement, and counted in that object.  Without it, gyro and accelerometer rows beyond the
+    widest MEMS ranges (:data:`imu_driver.common.plausibility.WIDE`) are skipped and counted in ``'implausible'``."""
     from .batch import _arr, estimate_full
     from .core import make_config
 
@@ -204,6 +227,7 @@ def smooth_full(gyr, acc, mag=None, rate: float | None = None, algorithm: str = 
     n = g.shape[0]
     a = _arr("acc", acc, n)
     m = None if mag is None else _arr("mag", mag, n)
+    g, a, implausible = _screen(g, a, m, plausibility)
     g2 = advance(g, sp.gyr_advance)
     fw = estimate_full(g2, a, m, rate, config=cfg)
     bw = estimate_full(reverse_gyr(g2), a[::-1].copy(), None if m is None else m[::-1].copy(), rate, config=cfg)
@@ -217,7 +241,7 @@ def smooth_full(gyr, acc, mag=None, rate: float | None = None, algorithm: str = 
     q = refine_inclination(g, a, qs, rate, incl_tau=sp.incl_tau, incl_advance=sp.incl_advance,
                            bias_tau=sp.bias_tau, up=up)
     return {"q": q, "q_fused": qs, "q_forward": qf, "q_backward": qb, "heading_offset": off,
-            "status_forward": fw["status"], "status_backward": bw["status"][::-1].copy()}
+            "status_forward": fw["status"], "status_backward": bw["status"][::-1].copy(), "implausible": implausible}
 
 
 def smooth(gyr, acc, mag=None, rate: float | None = None, algorithm: str = "madgwick", nmni: bool = True,

@@ -175,6 +175,18 @@ def test_refinement_bad_rows_and_world_frame():
     # (its residual rate and strapdown-frame acc are interpolated over them, not dropped)
     e_pass = np.max(_incl_deg(full["q_fused"], ok["q_fused"]))
     assert e_pass > 0.01 and np.max(_incl_deg(q, ok["q"])) < e_pass + 0.02
+    # absurd finite values (a bus glitch): skipped and counted like the NaN rows, not averaged in
+    gyr2, acc2 = gyr.copy(), acc.copy()
+    gyr2[900] = [1e30, 0.0, 0.0]
+    acc2[2100] = [0.0, 1e30, 0.0]
+    bad = smooth_full(gyr2, acc2, mag, RATE, **KW)
+    assert bad["implausible"] == 2 and full["implausible"] == 0
+    e_pass2 = np.max(_incl_deg(bad["q_fused"], ok["q_fused"]))
+    assert np.all(np.isfinite(bad["q"])) and np.max(_incl_deg(bad["q"], ok["q"])) < e_pass2 + 0.02
+    from imu_driver.common.plausibility import Plausibility
+    pl = Plausibility()   # the suite's LSM9DS1 bounds (this synthetic mag is not in tesla: 6D here)
+    assert np.all(np.isfinite(smooth(gyr2, acc2, None, RATE, plausibility=pl, **KW)))
+    assert pl.total == 2 and pl.counts["gyro"] == 1 and pl.counts["acc"] == 1
     # NED output: the same orientations in the other frame (the refinement uses the frame's up axis)
     from imu_driver.common.quaternion import convert_world_frame
     ned = smooth(gyr, acc, mag, RATE, world_frame="NED", **KW)

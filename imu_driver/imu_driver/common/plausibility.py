@@ -37,7 +37,7 @@ import numpy as np
 
 from .params import ParamSpec, param
 
-__all__ = ["PlausibilityParams", "Plausibility", "KINDS", "INCLINATION_LIMIT", "DPS", "GAUSS", "G0"]
+__all__ = ["PlausibilityParams", "Plausibility", "KINDS", "INCLINATION_LIMIT", "DPS", "GAUSS", "G0", "WIDE"]
 
 KINDS = ("gyro", "acc", "mag", "temperature", "inclination")
 INCLINATION_LIMIT = math.pi          # rad: ±180°
@@ -72,6 +72,12 @@ class PlausibilityParams(ParamSpec):
         if self.temperature_min >= self.temperature_max:
             raise ParamError("temperature_min", f"{self.temperature_min:g} must be below temperature_max "
                                                 f"{self.temperature_max:g}")
+
+
+# Bounds for data of an unknown sensor (offline arrays, other people's bags): the widest MEMS ranges (±4000 dps,
+# ±32 g), so only absurd values -- a bus glitch reading 1e30 -- are screened.  The magnetometer's unit is the
+# caller's there, so callers screen it only with a configured Plausibility.
+WIDE = PlausibilityParams(gyro_full_scale=4000.0, acc_full_scale=32.0)
 
 
 class Plausibility:
@@ -177,6 +183,19 @@ class Plausibility:
         with np.errstate(invalid="ignore", over="ignore"):
             ok = np.einsum("ij,ij->i", m, m) <= self._mag_max2
         return self._count("mag", ok, f"magnetic field beyond {self.mag_max:.3g} T")
+
+    def mask_rows(self, gyr, acc, mag=None) -> np.ndarray:
+        """Rows of (N,3) gyro / acc (/ mag) arrays with no implausible finite value (True = plausible), counted
+        per kind.  A non-finite value is left to the caller (the cores skip such a row, or fall back to 6D for a
+        missing magnetometer sample): it is neither flagged nor counted here."""
+        def finite0(x):
+            x = np.asarray(x, float).reshape(-1, 3)
+            return np.where(np.all(np.isfinite(x), axis=1)[:, None], x, 0.0)
+
+        ok = self.mask_gyro(finite0(gyr)) & self.mask_acc(finite0(acc))
+        if mag is not None:
+            ok &= self.mask_mag(finite0(mag))
+        return ok
 
     def mask_temperature(self, temp) -> np.ndarray:
         """NaN means "no reading" in the batch APIs and is kept (not counted)."""
