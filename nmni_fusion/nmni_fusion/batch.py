@@ -44,8 +44,8 @@ VARIANTS = [
      "improved NMNI-Mahony (strapdown-frame 2nd-order acc low-pass, in-motion bias, heading-only mag), "
      "thesis Kp/Ki"),
     ("nmni_madgwick_smoother", dict(algorithm="madgwick", nmni=True, variant="improved", beta=0.02, offline=True),
-     _M, "offline forward-backward smoother over the improved NMNI-Madgwick (non-causal; nmni_fusion.smoother), "
-     "β = 0.02"),
+     _M, "offline forward-backward smoother over the improved NMNI-Madgwick with the zero-phase inclination "
+     "refinement (non-causal; nmni_fusion.smoother), β = 0.02"),
 ]
 
 

@@ -7,9 +7,9 @@ Definition (what :func:`smooth` computes; ``test_smoother.py`` checks it against
 
 1. **Gyro time alignment.** ``g'(t) = g(t + a·Δt)`` with ``a = gyr_advance`` samples (linear interpolation between
    neighbouring samples, the last sample held): the filter kernels integrate sample ``ω_k`` over ``[k-1, k]``;
-   with ``a = 0.5`` the interval gets the rate of its right end ``(ω_k + ω_{k+1})/2``, i.e. the gyro signal is
-   advanced half a sample against the accelerometer (and the reference).  Only an offline method can do this
-   (it needs the next sample).
+   e.g. with ``a = 0.5`` the interval gets the rate of its right end ``(ω_k + ω_{k+1})/2``, i.e. the gyro signal
+   is advanced half a sample against the accelerometer (and the reference); the default (BROAD's IMU) is 1.  Only
+   an offline method can do this (it needs the next sample).
 2. **Forward pass.** ``q_f = estimate(g', acc, mag)``: the causal filter, unchanged.
 3. **Backward pass.** The same causal filter on the time-reversed recording: row ``j`` of the reversed input
    is ``(-g'[N-j], acc[N-1-j], mag[N-1-j])`` (``-g'[N-1]`` for ``j = 0``), so interval ``[k, k+1]`` is
