@@ -66,6 +66,10 @@ def record_reference(path: str, samples: int = 200, resolution: int = 10) -> dic
         rd.start()
         if not _wait(lambda: rd.configured, 5.0):
             raise RuntimeError(f"reader did not configure the device: {rd.status()[1]}")
+        # the reader counts as configured once it has sent NMT start; the device handles that frame on the bus
+        # thread, and TPDOs go out only in OPERATIONAL (a sample updated before would be lost)
+        if not _wait(lambda: dev.state == "OPERATIONAL", 5.0):
+            raise RuntimeError(f"device did not enter OPERATIONAL after NMT start (state {dev.state})")
         for k in range(samples):
             n = len(got)
             dev.update(*tilt_profile(k * 0.01))
