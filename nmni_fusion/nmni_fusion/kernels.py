@@ -962,34 +962,34 @@ def butter_coeffs(tau, dt):
     return c * c / d, 2.0 * (c * c - 1.0) / d, (1.0 - math.sqrt(2.0) * c + c * c) / d
 
 
+@njit(cache=True, inline="always")
+def _butter_pass(src, dst, j, b0, a1, a2, start, stop, step):
+    """One direct-form-II-transposed pass of :func:`butter_coeffs`' filter over column ``j``, rows ``start``,
+    ``start + step`` ... (up to ``stop``), from ``src`` into ``dst`` (may be the same array), started at the steady
+    state of its first sample (as :func:`_butter`)."""
+    x0 = src[start, j]
+    s0 = x0 - b0 * x0
+    s1 = b0 * x0 - a2 * x0
+    for i in range(start, stop, step):
+        v = src[i, j]
+        y = b0 * v + s0
+        s0 = 2.0 * b0 * v - a1 * y + s1
+        s1 = b0 * v - a2 * y
+        dst[i, j] = y
+
+
 @njit(cache=True)
 def butter_filtfilt(x, tau, dt, out):
     """Zero-phase low-pass of the columns of ``x`` (N, m) into ``out``: the Butterworth of :func:`butter_coeffs`
-    run forwards, then backwards over its own output (direct form II transposed, each pass started at the steady
-    state of its first sample, as :func:`_butter`)."""
+    run forwards, then backwards over its own output (each pass started at the steady state of its first
+    sample)."""
     b0, a1, a2 = butter_coeffs(tau, dt)
     n = x.shape[0]
     if n == 0:
         return
     for j in range(x.shape[1]):
-        x0 = x[0, j]
-        s0 = x0 - b0 * x0
-        s1 = b0 * x0 - a2 * x0
-        for i in range(n):
-            v = x[i, j]
-            y = b0 * v + s0
-            s0 = 2.0 * b0 * v - a1 * y + s1
-            s1 = b0 * v - a2 * y
-            out[i, j] = y
-        x0 = out[n - 1, j]
-        s0 = x0 - b0 * x0
-        s1 = b0 * x0 - a2 * x0
-        for i in range(n - 1, -1, -1):
-            v = out[i, j]
-            y = b0 * v + s0
-            s0 = 2.0 * b0 * v - a1 * y + s1
-            s1 = b0 * v - a2 * y
-            out[i, j] = y
+        _butter_pass(x, out, j, b0, a1, a2, 0, n, 1)
+        _butter_pass(out, out, j, b0, a1, a2, n - 1, -1, -1)
 
 
 @njit(cache=True)
