@@ -250,6 +250,12 @@ def bags_in_folder(folder) -> list[Path]:
                   + [p for p in f.glob("*.mcap") if p.is_file()])
 
 
+def _save_arrays(path, arrays: dict) -> None:
+    """``--export``: every array of every topic as ``<topic with / -> __>__<field>`` in one ``.npz``."""
+    np.savez(path, **{f"{t.replace('/', '__')}__{k}": v for t, a in arrays.items() for k, v in a.items()
+                      if isinstance(v, np.ndarray)})
+
+
 def offline_bag(task) -> tuple[str, list[str]]:
     """One bag of a folder run: ``(bag, topics, filter or None, export .npz path or None, filter params)`` ->
     ``(summary text, corruption lines)``.  Reads (and writes the export) where it runs, e.g. in a Dask worker;
@@ -263,9 +269,7 @@ def offline_bag(task) -> tuple[str, list[str]]:
     if filt:
         text += "\n" + _run_filter(filt, arrays, params)
     if export:
-        flat = {f"{t.replace('/', '__')}__{k}": v for t, a in arrays.items() for k, v in a.items()
-                if isinstance(v, np.ndarray)}
-        np.savez(export, **flat)
+        _save_arrays(export, arrays)
         text += f"\narrays saved to {export}"
     return text, [f"{bag}: {c}" for c in info.corrupt]
 
@@ -382,9 +386,7 @@ def main(args=None) -> int:
                 text = _run_filter(ns.filter, arrays, ns.filter_params)
                 print(text)
             if ns.export:
-                flat = {f"{t.replace('/', '__')}__{k}": v for t, a in arrays.items() for k, v in a.items()
-                        if isinstance(v, np.ndarray)}
-                np.savez(ns.export, **flat)
+                _save_arrays(ns.export, arrays)
                 print(f"arrays saved to {ns.export}")
             if info.corrupt and not ns.allow_corrupt:
                 return _corrupt("imu-replay", info)

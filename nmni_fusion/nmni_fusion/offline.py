@@ -26,12 +26,13 @@ def _rate(t: np.ndarray) -> float:
 def run_variant(name: str, arrays: dict, imu_topic: str = "imu/data_raw", mag_topic: str = "imu/mag",
                 params: dict | None = None) -> dict:
     """Run variant ``name`` over the arrays of :func:`imu_driver.bagio.read_arrays`; returns ``{'t', 'q' (N,4)
-    wxyz, 'mode', 'rate', 'implausible'}``.  Rows with an absurd finite value (beyond
-    :data:`imu_driver.common.plausibility.WIDE`: a bag's messages are in SI units, the magnetometer in tesla) are
-    skipped and counted in ``'implausible'``.  ``params``: parameters overriding the variant's (``imu-replay --filter-param``;
-    e.g. the smoother's ``gyr_advance``/``incl_advance`` for an IMU whose time alignment differs from BROAD's;
-    an unknown name or a bad value raises :class:`imu_driver.common.params.ParamError`).  9D when the variant supports it and ``mag_topic`` is present (each IMU sample takes
-    the latest magnetometer sample not newer than it; earlier samples are 6D-only rows → NaN-free 6D start)."""
+    wxyz, 'mode', 'rate', 'implausible'}``.  9D when the variant supports it and ``mag_topic`` is present (each IMU
+    sample takes the latest magnetometer sample not newer than it; earlier samples are 6D-only rows → NaN-free 6D
+    start).  Rows with an absurd finite value (beyond :data:`imu_driver.common.plausibility.WIDE`: a bag's
+    messages are in SI units, the magnetometer in tesla) are skipped and counted in ``'implausible'``.
+    ``params``: parameters overriding the variant's (``imu-replay --filter-param``; e.g. the smoother's
+    ``gyr_advance``/``incl_advance`` for an IMU whose time alignment differs from BROAD's); an unknown name or a
+    bad value raises :class:`imu_driver.common.params.ParamError`."""
     vs = _variants()
     if name not in vs:
         raise ValueError(f"unknown filter {name!r}; known: {', '.join(vs)}")
