@@ -114,9 +114,6 @@ def main(argv=None) -> int:
     names = [t.name for t in trials]
     t0 = time.time()
 
-    def score(fn, mode, metric):
-        return [trial_metrics(fn(t, mode), t, mode)[metric] for t in trials]
-
     peer = {}
     for p, f in (("vqf", peers.run_vqf), ("vqf_offline", peers.run_vqf_offline)):
         for mode in ("6d", "9d"):
@@ -133,7 +130,11 @@ def main(argv=None) -> int:
             o = np.mean([peer[("vqf_offline", mode)][i][metric] for i in idx])
             print(f"| {g} | {len(idx)} | {np.mean(held[idx]):.3f} | {v:.3f} | {o:.3f} |")
 
-    def report(label, per, metric, mode, constrained=False, also=None, rule_peer="vqf"):
+    out = {}
+
+    def report(label, per, metric, mode, constrained=False, also=None, rule_peer="vqf", groups=None, key=None):
+        """CV table of ``per`` (see :func:`cv`); ``groups``: also the per-group table of the LOTO held-out figures
+        under this title; ``key``: record the LOTO held-out mean in the summary JSON."""
         gidx = [[i for i, t in enumerate(trials) if g in t.groups] for g in order] if constrained else None
         r = cv(per, gidx, [m[metric] for m in peer[(rule_peer, mode)]] if constrained else None, also=also)
         v = np.mean([m[metric] for m in peer[("vqf", mode)]])
@@ -146,10 +147,19 @@ def main(argv=None) -> int:
         counts = ", ".join(f"{s} ({r['loto'][1].count(s)}x)" for s in sel)
         print(f"| LOTO held-out | {r['loto'][0]:.3f} | {counts} |")
         print(f"| VQF (same run) | {v:.3f} | |\n| offlineVQF (same run) | {o:.3f} | |")
+        if groups:
+            groups_table(groups, r["loto_per_trial"], metric, mode)
+        if key:
+            out[key] = r["loto"][0]
         return r
 
+    def means_table(cols):
+        """``{column title: {configuration: per-trial figures}}`` (the same configurations): their means."""
+        print("\n| configuration | " + " | ".join(cols) + " |\n|---|" + "---:|" * len(cols))
+        for c in next(iter(cols.values())):
+            print(f"| {c} | " + " | ".join(f"{np.mean(v[c]):.3f}" for v in cols.values()) + " |")
+
     parts = [p.strip() for p in ns.part.split(",") if p.strip()]
-    out = {}
     if "smoother" in parts:
         kw = dict(algorithm="madgwick", nmni=True, variant="improved", offline=True)
         grid = list(itertools.product((0.0, 0.25, 0.5, 0.75, 1.0, 1.25), (0.02, 0.05, 0.1)))
@@ -162,9 +172,8 @@ def main(argv=None) -> int:
         print(f"## smoother CV ({len(grid)} configurations, {len(trials)} trials)")
         for mode, metric in (("6d", "inclination_rmse_deg"), ("6d", "total_rmse_deg"), ("9d", "total_rmse_deg")):
             per = {c: [m[metric] for m in res[(c, md)]] for (c, md) in res if md == mode}
-            r = report("nmni_madgwick_smoother", per, metric, mode)
-            groups_table(f"per group, {mode} {metric}", r["loto_per_trial"], metric, mode)
-            out[f"smoother/{mode}/{metric}"] = r["loto"][0]
+            report("nmni_madgwick_smoother", per, metric, mode, groups=f"per group, {mode} {metric}",
+                   key=f"smoother/{mode}/{metric}")
         # SmootherParams and the variant's β are one default for 6D and 9D: the mean of the two total RMSEs of a
         # trial (with the inclination refinement the passes set the heading; 6D inclination hardly depends on them)
         joint = {c: [0.5 * (a6["total_rmse_deg"] + a9["total_rmse_deg"]) for a6, a9 in zip(res[(c, "6d")],
@@ -177,11 +186,9 @@ def main(argv=None) -> int:
             print(f"\njoint selections scored on {mode} {metric} (LOTO): {ho.mean():.3f}")
             groups_table(f"per group, smoother {mode} {metric} (joint selection, LOTO)", ho, metric, mode)
             out[f"smoother/joint/{mode}/{metric}"] = float(ho.mean())
-        print("\n| configuration | 6D inclination | 6D total | 9D total |\n|---|---:|---:|---:|")
-        for c in joint:
-            print(f"| {c} | {np.mean([m['inclination_rmse_deg'] for m in res[(c, '6d')]]):.3f} | "
-                  f"{np.mean([m['total_rmse_deg'] for m in res[(c, '6d')]]):.3f} | "
-                  f"{np.mean([m['total_rmse_deg'] for m in res[(c, '9d')]]):.3f} |")
+        means_table({title: {c: [m[metric] for m in res[(c, mode)]] for c in joint} for title, mode, metric in (
+            ("6D inclination", "6d", "inclination_rmse_deg"), ("6D total", "6d", "total_rmse_deg"),
+            ("9D total", "9d", "total_rmse_deg"))})
     if "incl" in parts:
         # the smoother's inclination refinement (step 6): the passes (shipped gyr_advance, beta) once per trial,
         # then incl_tau × incl_advance × bias_tau on their fused estimate (incl_tau 0 = the fused passes)
@@ -205,11 +212,10 @@ def main(argv=None) -> int:
             per[(mode, metric)] = {c: [m[metric] for m in res[(c, md)]] for (c, md) in res if md == mode}
             for constrained in (False, True):
                 tag = "constrained by offlineVQF" if constrained else "unconstrained"
-                r = report(f"nmni_madgwick_smoother, inclination refinement ({tag})", per[(mode, metric)], metric,
-                           mode, constrained=constrained, rule_peer="vqf_offline")
-                groups_table(f"per group, smoother {mode} {metric} (refinement CV, {tag})", r["loto_per_trial"],
-                             metric, mode)
-                out[f"incl/{mode}/{metric}/{'constrained' if constrained else 'unconstrained'}"] = r["loto"][0]
+                report(f"nmni_madgwick_smoother, inclination refinement ({tag})", per[(mode, metric)], metric,
+                       mode, constrained=constrained, rule_peer="vqf_offline",
+                       groups=f"per group, smoother {mode} {metric} (refinement CV, {tag})",
+                       key=f"incl/{mode}/{metric}/{'constrained' if constrained else 'unconstrained'}")
         # SmootherParams is one default for both modes: the 6D-inclination selection (constrained by offlineVQF)
         # scored on 9D total too
         r = report("nmni_madgwick_smoother, inclination refinement (6D inclination selection, constrained by "
@@ -220,10 +226,8 @@ def main(argv=None) -> int:
         print(f"\n9D total with the 6D-selected settings (LOTO): {ho.mean():.3f}")
         groups_table("per group, smoother 9d total (the 6D-selected settings, LOTO)", ho, "total_rmse_deg", "9d")
         out["incl/joint/9d"] = float(ho.mean())
-        print("\n| configuration | 6D inclination | 6D total | 9D total |\n|---|---:|---:|---:|")
-        for c in per[("6d", "inclination_rmse_deg")]:
-            print(f"| {c} | {np.mean(per[('6d', 'inclination_rmse_deg')][c]):.3f} | "
-                  f"{np.mean(per[('6d', 'total_rmse_deg')][c]):.3f} | {np.mean(per[('9d', 'total_rmse_deg')][c]):.3f} |")
+        means_table({"6D inclination": per[("6d", "inclination_rmse_deg")], "6D total": per[("6d", "total_rmse_deg")],
+                     "9D total": per[("9d", "total_rmse_deg")]})
     if "lead" in parts:
         print("\n## output lead CV (improved variants, causal)")
         for alg, base, mode, metrics in (("madgwick", dict(beta=0.02), "6d", ("total_rmse_deg", "inclination_rmse_deg")),
@@ -232,10 +236,8 @@ def main(argv=None) -> int:
                 t.gyr, t.acc, t.mag if mode == "9d" else None, t.rate, algorithm=alg, nmni=True, variant="improved",
                 output_lead=k, **base), t, mode) for t in trials] for k in (0.0, 0.25, 0.5, 0.75, 1.0)}
             for metric in metrics:
-                r = report(f"improved NMNI-{alg} {mode} output lead", {c: [m[metric] for m in v]
-                                                                        for c, v in res.items()}, metric, mode)
-                groups_table(f"per group, {alg} {mode} {metric}", r["loto_per_trial"], metric, mode)
-                out[f"lead/{alg}/{mode}/{metric}"] = r["loto"][0]
+                report(f"improved NMNI-{alg} {mode} output lead", {c: [m[metric] for m in v] for c, v in res.items()},
+                       metric, mode, groups=f"per group, {alg} {mode} {metric}", key=f"lead/{alg}/{mode}/{metric}")
     if "causal" in parts:
         # the causal improved defaults, constrained selection: the lowest mean total RMSE among the configurations
         # whose every trials.json group of the training trials is within 1.10 x VQF (the issue's robustness rule)
@@ -248,10 +250,9 @@ def main(argv=None) -> int:
                                          motion_confirm_samples=conf), t, "6d") for t in trials]
             per6[cfg] = ms
         for metric in ("total_rmse_deg", "inclination_rmse_deg", "rest_drift_deg_per_min"):
-            r = report("improved NMNI-madgwick 6D", {c: [m[metric] for m in v] for c, v in per6.items()}, metric,
-                       "6d", constrained=(metric == "total_rmse_deg"))
-            groups_table(f"per group, madgwick 6d {metric}", r["loto_per_trial"], metric, "6d")
-            out[f"causal/madgwick/6d/{metric}"] = r["loto"][0]
+            report("improved NMNI-madgwick 6D", {c: [m[metric] for m in v] for c, v in per6.items()}, metric, "6d",
+                   constrained=(metric == "total_rmse_deg"), groups=f"per group, madgwick 6d {metric}",
+                   key=f"causal/madgwick/6d/{metric}")
         per9 = {}
         for tau in (12.0, 14.0, 16.0, 20.0):
             per9[f"rejection off, mag_tau={tau:g}"] = [trial_metrics(estimate(
@@ -261,18 +262,15 @@ def main(argv=None) -> int:
                 per9[f"rejection on, mag_tau={tau:g}, norm_th={nth:g}"] = [trial_metrics(estimate(
                     t.gyr, t.acc, t.mag, t.rate, algorithm="mahony", nmni=True, variant="improved", mag_tau=tau,
                     mag_dist_rejection=True, mag_norm_th=nth), t, "9d")["total_rmse_deg"] for t in trials]
-        r = report("improved NMNI-mahony 9D", per9, "total_rmse_deg", "9d", constrained=True)
-        groups_table("per group, mahony 9d total_rmse_deg", r["loto_per_trial"], "total_rmse_deg", "9d")
-        out["causal/mahony/9d/total_rmse_deg"] = r["loto"][0]
-        r = report("improved NMNI-mahony 9D (unconstrained selection, for comparison)", per9, "total_rmse_deg", "9d")
-        groups_table("per group, mahony 9d total_rmse_deg (unconstrained)", r["loto_per_trial"], "total_rmse_deg",
-                     "9d")
-        out["causal/mahony/9d/total_rmse_deg/unconstrained"] = r["loto"][0]
+        report("improved NMNI-mahony 9D", per9, "total_rmse_deg", "9d", constrained=True,
+               groups="per group, mahony 9d total_rmse_deg", key="causal/mahony/9d/total_rmse_deg")
+        report("improved NMNI-mahony 9D (unconstrained selection, for comparison)", per9, "total_rmse_deg", "9d",
+               groups="per group, mahony 9d total_rmse_deg (unconstrained)",
+               key="causal/mahony/9d/total_rmse_deg/unconstrained")
         off = {c: v for c, v in per9.items() if c.startswith("rejection off")}
-        r = report("improved NMNI-mahony 9D, rejection off (for comparison)", off, "total_rmse_deg", "9d")
-        groups_table("per group, mahony 9d total_rmse_deg (rejection off)", r["loto_per_trial"], "total_rmse_deg",
-                     "9d")
-        out["causal/mahony/9d/total_rmse_deg/rejection_off"] = r["loto"][0]
+        report("improved NMNI-mahony 9D, rejection off (for comparison)", off, "total_rmse_deg", "9d",
+               groups="per group, mahony 9d total_rmse_deg (rejection off)",
+               key="causal/mahony/9d/total_rmse_deg/rejection_off")
     if "hardiron" in parts:
         # the hard-iron tracker (nmni_fusion.hardiron): off vs on over its two band/confirmation settings, for
         # the heading time constants the causal part considers
@@ -288,18 +286,13 @@ def main(argv=None) -> int:
                         t.gyr, t.acc, t.mag, t.rate, algorithm=alg, nmni=True, variant="improved", mag_tau=tau,
                         mag_hard_iron=True, mag_hard_iron_vert_th=vth, mag_hard_iron_confirm_time=ct, **base), t,
                         "9d")["total_rmse_deg"] for t in trials]
-            r = report(f"improved NMNI-{alg} 9D, hard-iron tracking", per, "total_rmse_deg", "9d")
-            groups_table(f"per group, {alg} 9d total (hard-iron CV)", r["loto_per_trial"], "total_rmse_deg", "9d")
-            out[f"hardiron/{alg}"] = r["loto"][0]
-            r = report(f"improved NMNI-{alg} 9D, hard-iron tracking (constrained)", per, "total_rmse_deg", "9d",
-                       constrained=True)
-            groups_table(f"per group, {alg} 9d total (hard-iron CV, constrained)", r["loto_per_trial"],
-                         "total_rmse_deg", "9d")
-            out[f"hardiron/{alg}/constrained"] = r["loto"][0]
+            report(f"improved NMNI-{alg} 9D, hard-iron tracking", per, "total_rmse_deg", "9d",
+                   groups=f"per group, {alg} 9d total (hard-iron CV)", key=f"hardiron/{alg}")
+            report(f"improved NMNI-{alg} 9D, hard-iron tracking (constrained)", per, "total_rmse_deg", "9d",
+                   constrained=True, groups=f"per group, {alg} 9d total (hard-iron CV, constrained)",
+                   key=f"hardiron/{alg}/constrained")
             # every configuration's in-sample mean, for the record
-            print("\n| configuration | mean 9D total [°] |\n|---|---:|")
-            for c, v in per.items():
-                print(f"| {c} | {np.mean(v):.3f} |")
+            means_table({"mean 9D total [°]": per})
     if "mag" in parts:
         print(f"\n## magnetic-disturbance rejection CV (9D total RMSE)")
         for alg, base in (("madgwick", dict(beta=0.02)), ("mahony", {})):
@@ -313,9 +306,8 @@ def main(argv=None) -> int:
                         t.gyr, t.acc, t.mag, t.rate, algorithm=alg, nmni=True, variant="improved", mag_tau=tau,
                         mag_dist_rejection=True, mag_norm_th=nth, mag_current_tau=ct, **base), t,
                         "9d")["total_rmse_deg"] for t in trials]
-            r = report(f"improved NMNI-{alg} 9D + rejection", per, "total_rmse_deg", "9d")
-            groups_table(f"per group, {alg} 9d total", r["loto_per_trial"], "total_rmse_deg", "9d")
-            out[f"mag/{alg}"] = r["loto"][0]
+            report(f"improved NMNI-{alg} 9D + rejection", per, "total_rmse_deg", "9d",
+                   groups=f"per group, {alg} 9d total", key=f"mag/{alg}")
     if "clean" in parts:
         # the clean-field heading gain: mag_tau (disturbed or recently disturbed field) stays at 20 s; a field that
         # has stayed clean is followed at mag_tau_clean.  "off" rows are the single mag_tau of before.
@@ -336,21 +328,15 @@ def main(argv=None) -> int:
                     mag_tau=20.0, mag_tau_clean=tc, mag_clean_band=bf, mag_clean_time=ct)
             for constrained in (True, False):
                 tag = "constrained" if constrained else "unconstrained"
-                r = report(f"improved NMNI-{alg} 9D, clean-field gain ({tag})", per, "total_rmse_deg", "9d",
-                           constrained=constrained)
-                groups_table(f"per group, {alg} 9d total (clean-field CV, {tag})", r["loto_per_trial"],
-                             "total_rmse_deg", "9d")
-                out[f"clean/{alg}/{tag}"] = r["loto"][0]
-            print("\n| configuration | mean 9D total [°] |\n|---|---:|")
-            for c, v in per.items():
-                print(f"| {c} | {np.mean(v):.3f} |")
+                report(f"improved NMNI-{alg} 9D, clean-field gain ({tag})", per, "total_rmse_deg", "9d",
+                       constrained=constrained, groups=f"per group, {alg} 9d total (clean-field CV, {tag})",
+                       key=f"clean/{alg}/{tag}")
+            means_table({"mean 9D total [°]": per})
         # ImprovedParams is one default for both filters: Mahony's mean (the 9D recommendation) under the rule
         # for both (no training group of either filter more than 10 % worse than VQF)
         r = report("improved NMNI-mahony 9D, clean-field gain (jointly constrained: Mahony and Madgwick within the "
-                   "rule)", both["mahony"], "total_rmse_deg", "9d", constrained=True, also=both["madgwick"])
-        groups_table("per group, mahony 9d total (clean-field CV, jointly constrained)", r["loto_per_trial"],
-                     "total_rmse_deg", "9d")
-        out["clean/mahony/joint"] = r["loto"][0]
+                   "rule)", both["mahony"], "total_rmse_deg", "9d", constrained=True, also=both["madgwick"],
+                   groups="per group, mahony 9d total (clean-field CV, jointly constrained)", key="clean/mahony/joint")
         # the same per-fold selections applied to Madgwick (the shared default serves both filters)
         ins = r["in_sample"][0]
         ho = np.array([both["madgwick"][c][j] for j, c in enumerate(r["loto"][1])])
@@ -363,9 +349,8 @@ def main(argv=None) -> int:
         per = {f"mag_tau_clean={tc:g}": [trial_metrics(estimate(
             t.gyr, t.acc, t.mag, t.rate, algorithm="madgwick", nmni=True, variant="improved", offline=True,
             beta=0.02, mag_tau_clean=tc), t, "9d")["total_rmse_deg"] for t in trials] for tc in (0.0, 12.0, 16.0)}
-        r = report("nmni_madgwick_smoother 9D, clean-field gain", per, "total_rmse_deg", "9d")
-        groups_table("per group, smoother 9d total (clean-field CV)", r["loto_per_trial"], "total_rmse_deg", "9d")
-        out["clean/smoother"] = r["loto"][0]
+        report("nmni_madgwick_smoother 9D, clean-field gain", per, "total_rmse_deg", "9d",
+               groups="per group, smoother 9d total (clean-field CV)", key="clean/smoother")
     print(f"\n{len(names)} trials, {time.time() - t0:.0f} s")
     print(json.dumps(out))
     return 0
