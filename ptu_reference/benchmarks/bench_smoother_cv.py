@@ -143,8 +143,9 @@ def main(argv=None) -> int:
         print("| selection | figure [°] | selected |\n|---|---:|---|")
         print(f"| in-sample | {r['in_sample'][1]:.3f} | {r['in_sample'][0]} |")
         print(f"| 2-fold held-out | {r['two_fold'][0]:.3f} | {' / '.join(r['two_fold'][1])} |")
-        sel = sorted(set(r["loto"][1]), key=r["loto"][1].count, reverse=True)
-        counts = ", ".join(f"{s} ({r['loto'][1].count(s)}x)" for s in sel)
+        picks = r["loto"][1]   # by count, ties in fold order (a set's order changes with PYTHONHASHSEED)
+        sel = sorted(set(picks), key=lambda c: (-picks.count(c), picks.index(c)))
+        counts = ", ".join(f"{c} ({picks.count(c)}x)" for c in sel)
         print(f"| LOTO held-out | {r['loto'][0]:.3f} | {counts} |")
         print(f"| VQF (same run) | {v:.3f} | |\n| offlineVQF (same run) | {o:.3f} | |")
         if groups:
