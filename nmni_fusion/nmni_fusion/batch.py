@@ -58,6 +58,19 @@ def _arr(name: str, a, n: int | None = None) -> np.ndarray:
     return a
 
 
+def _screen(plausibility, gyr, acc, mag=None) -> tuple[np.ndarray, np.ndarray, int]:
+    """``gyr``, ``acc`` with the rows holding an implausible finite value (``plausibility.mask_rows``, counted
+    there) set to NaN -- the kernels skip a non-finite row without touching the state -- and the number of such
+    rows; the inputs themselves when there is none."""
+    ok = plausibility.mask_rows(gyr, acc, mag)
+    if ok.all():
+        return gyr, acc, 0
+    gyr, acc = gyr.copy(), acc.copy()
+    gyr[~ok] = np.nan
+    acc[~ok] = np.nan
+    return gyr, acc, int(np.count_nonzero(~ok))
+
+
 def estimate_full(gyr, acc, mag=None, rate: float | None = None, algorithm: str = "madgwick", nmni: bool = True,
                   *, config: FilterConfig | None = None, plausibility=None, **params) -> dict:
     """Like :func:`estimate`, also returning the per-sample status codes and the final filter state
@@ -76,10 +89,7 @@ def estimate_full(gyr, acc, mag=None, rate: float | None = None, algorithm: str 
     use_mag = mag is not None
     mag = _arr("mag", mag, n) if use_mag else np.zeros((1, 3))
     if plausibility is not None:
-        ok = plausibility.mask_rows(gyr, acc, mag if use_mag else None)
-        if not ok.all():
-            gyr = gyr.copy()
-            gyr[~ok] = np.nan   # the kernel skips a non-finite row without touching the state
+        gyr, acc, _ = _screen(plausibility, gyr, acc, mag if use_mag else None)
     st = np.zeros(K.STATE_SIZE)
     nm = np.zeros(K.NM_SIZE)
     buf = np.zeros((cfg.buf_len, 3))

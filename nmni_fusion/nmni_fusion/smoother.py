@@ -183,21 +183,6 @@ def refine_inclination(gyr, acc, q, rate: float, *, incl_tau: float, incl_advanc
     return out
 
 
-def _screen(g, a, m, plausibility) -> tuple[np.ndarray, np.ndarray, int]:
-    """``g``, ``a`` with the rows of implausible finite values set to NaN (both passes and the refinement then skip
-    them; the kernels' acc low-pass would otherwise carry a 1e30 for seconds), and their count.  Without a
-    ``plausibility``: :data:`imu_driver.common.plausibility.WIDE` (absurd values only); the magnetometer is
-    screened only with a given one (its unit is the caller's)."""
-    pl = plausibility if plausibility is not None else Plausibility(WIDE)
-    ok = pl.mask_rows(g, a, m if plausibility is not None else None)
-    if ok.all():
-        return g, a, 0
-    g, a = g.copy(), a.copy()
-    g[~ok] = np.nan
-    a[~ok] = np.nan
-    return g, a, int(np.count_nonzero(~ok))
-
-
 def smooth_full(gyr, acc, mag=None, rate: float | None = None, algorithm: str = "madgwick", nmni: bool = True,
                 *, gyr_advance: float | None = None, incl_tau: float | None = None,
                 incl_advance: float | None = None, bias_tau: float | None = None, plausibility=None,
@@ -210,7 +195,7 @@ def smooth_full(gyr, acc, mag=None, rate: float | None = None, algorithm: str = 
     :func:`nmni_fusion.batch.estimate_full`): rows with an implausible gyro / acc / mag value are skipped by both
     passes and the refinement, and counted in that object.  Without it, gyro and accelerometer rows beyond the
     widest MEMS ranges (:data:`imu_driver.common.plausibility.WIDE`) are skipped and counted in ``'implausible'``."""
-    from .batch import _arr, estimate_full
+    from .batch import _arr, _screen, estimate_full
     from .core import make_config
 
     given = dict(gyr_advance=gyr_advance, incl_tau=incl_tau, incl_advance=incl_advance, bias_tau=bias_tau)
@@ -227,7 +212,11 @@ def smooth_full(gyr, acc, mag=None, rate: float | None = None, algorithm: str = 
     n = g.shape[0]
     a = _arr("acc", acc, n)
     m = None if mag is None else _arr("mag", mag, n)
-    g, a, implausible = _screen(g, a, m, plausibility)
+    # once for both passes and the refinement (the kernels' acc low-pass would carry a 1e30 for seconds, the
+    # refinement's zero-phase window for longer); without a plausibility only absurd values, and not the
+    # magnetometer, whose unit is the caller's
+    g, a, implausible = _screen(plausibility if plausibility is not None else Plausibility(WIDE), g, a,
+                                m if plausibility is not None else None)
     g2 = advance(g, sp.gyr_advance)
     fw = estimate_full(g2, a, m, rate, config=cfg)
     bw = estimate_full(reverse_gyr(g2), a[::-1].copy(), None if m is None else m[::-1].copy(), rate, config=cfg)
