@@ -103,7 +103,12 @@ def _runners(gyr, acc, mag):
         out.append((f"{label} update_scalar", grp, scalar))
         out.append((f"{label} update", grp, arrays))
     nothing = _floor()
-    z = np.zeros(K.STATE_SIZE), np.zeros(K.NM_SIZE), np.zeros((1, 3)), np.zeros(K.FP_SIZE)
+    z = (
+        np.zeros(K.STATE_SIZE),
+        np.zeros(K.NM_SIZE),
+        np.zeros((1, 3)),
+        K.PARAMS.pack([], nmni=0, improved=0, n_bias=1, window=1),
+    )
 
     def floor(nothing=nothing, z=z):
         st, nm, buf, fp = z

@@ -14,13 +14,13 @@ import numpy as np
 from imu_driver.common.params import ParamError
 from imu_driver.common.quaternion import quat_conj, quat_mul, quat_mul_scalar, quat_to_rpy, world_frame_quat
 
-from . import hardiron as HIK
 from . import kernels as K
 from .params import ALGORITHM_SPECS, ALGORITHMS, CommonParams, ImprovedParams, NmniParams, check_kw
 
 __all__ = ["OrientationFilter", "FilterConfig", "make_config", "tf_rotation", "STATUS_NAMES"]
 
 STATUS_NAMES = {K.OK: "ok", K.GYRO_ONLY: "gyro_only", K.SKIPPED: "skipped"}
+_F64 = np.dtype(np.float64)
 
 
 class FilterConfig:
@@ -34,20 +34,6 @@ class FilterConfig:
         nm: NmniParams = specs["NmniParams"]
         imp: ImprovedParams = specs["ImprovedParams"]
         common: CommonParams = specs["CommonParams"]
-        fp = np.zeros(K.FP_SIZE)
-        # the algorithm's record (the kernel reads the same names: p.beta, p.kp/p.ki, p.alpha, p.q_acc/...)
-        rec: Any
-        if algorithm == "madgwick":
-            rec = K.MadgwickP(beta=alg.beta, mag_form=K.MAG_FORMS[alg.mag_gradient])
-        elif algorithm == "mahony":
-            rec = K.MahonyP(kp=alg.kp, ki=alg.ki)
-        elif algorithm == "complementary":
-            rec = K.ComplementaryP(alpha=alg.alpha)
-        else:
-            rec = K.KalmanP(q_acc=alg.Q_acc, q_bias=alg.Q_bias, r=alg.R, form=K.KF_FORMS[alg.kalman_form])
-        K.pack_params(fp, rec)
-        fp[K.P_TILT] = K.TILT_FORMS[common.tilt_form]
-        fp[K.P_NMNI] = 1.0 if nmni else 0.0
         improved = common.variant == "improved"
 
         # N and n: a duration (s) or a sample count; durations need the sampling rate (``rate``; the per-sample
@@ -75,28 +61,14 @@ class FilterConfig:
         #: True when N and n are known (sample counts, or durations with a rate)
         self.resolved = n_bias > 0 and n_win > 0
         n_bias, n_win = max(n_bias, 1), max(n_win, 1)
-        nrec = K.NmniP(
-            n_bias=n_bias,
-            window=n_win,
-            ars=math.radians(nm.nmni_ars),
-            improved=improved,
-            joint=bool(imp.joint_gating),
-            rest_tau=imp.rest_bias_tau,
-            confirm=int(imp.motion_confirm_samples),
-            startup=K.STARTUP_MODES[nm.nmni_startup],
-        )
-        K.pack_params(fp, nrec)
-        fp[K.P_ACC_TAU] = imp.acc_lowpass_tau
-        fp[K.P_MAG_K] = 1.0 / imp.mag_tau if imp.mag_tau > 0 else 0.0
-        K.pack_improved(fp, imp)
-        self.fp = fp
+        specs_used = [alg, nm, common, imp]
+        #: the kernels' parameter record (``kernels.FILTER_PARAMS``, derived from the specs), packed
+        self.fp = K.PARAMS.pack(specs_used, nmni=int(nmni), improved=int(improved), n_bias=n_bias, window=n_win)
         #: ``fp`` with NMNI off: used for samples before the rate is known (a first sample with Δt = 0), so that no
         #: calibration runs with unresolved windows
-        self.fp_pending = fp.copy()
-        self.fp_pending[K.P_NMNI] = 0.0
-        #: the named records packed into ``fp`` (read-only views for tools and tests)
-        self.params = rec
-        self.nmni_params = nrec
+        self.fp_pending = K.PARAMS.pack(specs_used, nmni=0, improved=int(improved), n_bias=n_bias, window=n_win)
+        #: ``fp`` as named fields (read-only use: tools and tests)
+        self.record = K.params_view(self.fp)
         self.code = K.ALGO_CODES[algorithm]
         self.world_frame = common.world_frame.upper()
         self.frame_q = world_frame_quat(common.world_frame)
@@ -209,7 +181,7 @@ class OrientationFilter:
     def restart_calibration(self) -> None:
         """Start a new NMNI start-up bias calibration (N rest samples, then n threshold samples).  First-rest
         start-up: the current bias stays in use until the next rest gives a new one; thesis start-up: from 0."""
-        if self.config.nmni_params.startup == K.STARTUP_THESIS:
+        if self.config.record.nmni_startup == K.STARTUP_THESIS:
             self.nm[:] = 0.0
             return
         v = K.nmni_views(self.nm)
@@ -282,11 +254,11 @@ class OrientationFilter:
     def heading_tau(self) -> float | None:
         """The 9D heading-correction time constant in effect now (s): ``mag_tau_clean`` while the field has stayed
         clean for ``mag_clean_time``, else ``mag_tau``; None unless the improved variant corrects the heading."""
-        fp = self.config.fp
-        if not (fp[K.P_IMPROVED] > 0.5 and fp[K.P_MAG_K] > 0.0):
+        p = self.config.record
+        if not (p.improved and p.mag_k > 0.0):
             return None
-        k = fp[K.P_MAG_K]
-        kc = fp[K.P_MAG_K_CLEAN]
+        k = float(p.mag_k)
+        kc = float(p.mag_k_clean)
         if kc > k and float(K.state_views(self.st).mag_hold) <= 0.0:
             k = kc
         return 1.0 / k
@@ -297,8 +269,8 @@ class OrientationFilter:
         variant with ``mag_hard_iron``): ``state`` ('clean', 'rejecting', 'compensating'), ``offset`` (sensor
         frame, the magnetometer's unit; zeros unless compensating), ``rejecting_s`` (current rejection time), and
         the counters ``disturbances``, ``compensated``, ``rejected`` (samples)."""
-        fp = self.config.fp
-        if not (fp[K.P_IMPROVED] > 0.5 and fp[K.P_HI + HIK.HIP_ON] > 0.5):
+        p = self.config.record
+        if not (p.improved and p.mag_hard_iron):
             return None
         hi = K.state_views(self.st).hi
         mode = int(round(float(hi.mode)))
@@ -342,48 +314,30 @@ class OrientationFilter:
         ]
 
     def update(self, gyr, acc, mag=None, dt: float = 0.01) -> str:
-        fp = self.config.fp
-        if not self.config.resolved:
+        """One sample given as 3-vectors (arrays or sequences; ``mag=None``: 6D).  float64 arrays are read in one
+        ``tolist()`` each (the node's and replay's path), anything else through ``float()`` per component."""
+        c = self.config
+        fp = c.fp
+        if not c.resolved:
             self._resolve(float(dt))
-            fp = self.config.fp if self.config.resolved else self.config.fp_pending
-        g = gyr
-        a = acc
-        if mag is None:
-            s = K.step(
-                self.st,
-                self.nm,
-                self.buf,
-                fp,
-                self.config.code,
-                float(g[0]),
-                float(g[1]),
-                float(g[2]),
-                float(a[0]),
-                float(a[1]),
-                float(a[2]),
-                0.0,
-                0.0,
-                0.0,
-                False,
-                float(dt),
-            )
+            c = self.config
+            fp = c.fp if c.resolved else c.fp_pending
+        if type(gyr) is np.ndarray and gyr.dtype is _F64:
+            gx, gy, gz = gyr.tolist()
         else:
-            s = K.step(
-                self.st,
-                self.nm,
-                self.buf,
-                fp,
-                self.config.code,
-                float(g[0]),
-                float(g[1]),
-                float(g[2]),
-                float(a[0]),
-                float(a[1]),
-                float(a[2]),
-                float(mag[0]),
-                float(mag[1]),
-                float(mag[2]),
-                True,
-                float(dt),
-            )
-        return STATUS_NAMES[int(s)]
+            gx, gy, gz = float(gyr[0]), float(gyr[1]), float(gyr[2])
+        if type(acc) is np.ndarray and acc.dtype is _F64:
+            ax, ay, az = acc.tolist()
+        else:
+            ax, ay, az = float(acc[0]), float(acc[1]), float(acc[2])
+        if mag is None:
+            return STATUS_NAMES[
+                K.step(self.st, self.nm, self.buf, fp, c.code, gx, gy, gz, ax, ay, az, 0.0, 0.0, 0.0, False, float(dt))
+            ]
+        if type(mag) is np.ndarray and mag.dtype is _F64:
+            mx, my, mz = mag.tolist()
+        else:
+            mx, my, mz = float(mag[0]), float(mag[1]), float(mag[2])
+        return STATUS_NAMES[
+            K.step(self.st, self.nm, self.buf, fp, c.code, gx, gy, gz, ax, ay, az, mx, my, mz, True, float(dt))
+        ]

@@ -50,13 +50,13 @@ distortion is not modelled); it is observed only through changes of tilt; an off
 filter starts is part of the reference (calibrate the magnetometer: ``imu-calibrate mag``).
 
 State block (``st[S_HI:S_HI+HI_SIZE]``): the record :data:`HI_STATE` (``hi.b``, ``hi.P``, ``hi.mode`` ...).
-Parameter block (``fp[p:p+HIP_SIZE]``): decoded by :func:`hi_params` into :class:`HardIronP`.
+Parameters: the kernels' record ``kernels.FILTER_PARAMS`` (``hp.mag_hard_iron_*`` and ``hp.mag_max_rejection_time``,
+shared with ``magdist``), under ImprovedParams' names.
 """
 
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
 
 from numba import njit
 
@@ -84,18 +84,6 @@ HI_MIN_COS = 29  # smallest cos(v, v0) during the confirmation (tilt span)
 HI_SIZE = 30
 
 # parameter offsets
-HIP_ON = 0
-HIP_INIT_TIME = 1
-HIP_NORM_TH = 2
-HIP_VERT_TH = 3
-HIP_MIN_TIME = 4
-HIP_OK_TIME = 5
-HIP_SIGMA = 6
-HIP_OK_SIGMA = 7
-HIP_MAX_REJECT = 8
-HIP_CONFIRM_TIME = 9
-HIP_CONFIRM_COS = 10
-HIP_SIZE = 11
 
 #: prior σ of the offset at a disturbance onset, in units of F (a magnet can add a field as large as the earth's)
 SIG_JUMP = 1.0
@@ -141,41 +129,6 @@ HI_STATE = slot_record(
 )
 
 
-class HardIronP(NamedTuple):
-    """Tracker parameters (ImprovedParams' ``mag_hard_iron*`` fields; ``max_reject`` is
-    ``mag_max_rejection_time``, shared with ``magdist``)."""
-
-    on: bool
-    init_time: float  # s: reference averaging time
-    norm_th: float  # relative norm band of a clean field
-    vert_th: float  # vertical-component band of a clean field (units of F)
-    min_time: float  # s: failed test before a disturbance starts
-    ok_time: float  # s: raw field back in the bands (during a disturbance) before it is used again
-    sigma: float  # measurement σ of m·v (units of F)
-    ok_sigma: float  # horizontal σ of b below which the corrected field may be used (units of F)
-    max_reject: float  # s: longest rejection without a break (then REJECT_TIMEOUT)
-    confirm_time: float  # s: the offset model must fit this long before the corrected field is used
-    confirm_cos: float  # ... while the tilt changes by at least acos(confirm_cos)
-
-
-@njit(cache=True, inline="always")
-def hi_params(fp, p):
-    """Decode ``fp[p:p+HIP_SIZE]`` into :class:`HardIronP`."""
-    return HardIronP(
-        fp[p + HIP_ON] > 0.5,
-        fp[p + HIP_INIT_TIME],
-        fp[p + HIP_NORM_TH],
-        fp[p + HIP_VERT_TH],
-        fp[p + HIP_MIN_TIME],
-        fp[p + HIP_OK_TIME],
-        fp[p + HIP_SIGMA],
-        fp[p + HIP_OK_SIGMA],
-        fp[p + HIP_MAX_REJECT],
-        fp[p + HIP_CONFIRM_TIME],
-        fp[p + HIP_CONFIRM_COS],
-    )
-
-
 @njit(cache=True, inline="always")
 def _widen(hi):
     for j in range(3):
@@ -196,17 +149,17 @@ def _pv(hi, vx, vy, vz):
 @njit(cache=True, inline="always")
 def hard_iron_step(hi, hp, mx, my, mz, vx, vy, vz, dt):
     """One raw field sample ``m`` (sensor unit, sensor frame) with the world vertical ``v`` in the sensor frame
-    (unit): update the tracker ``hi`` (:data:`HI_STATE` record) under ``hp`` (:class:`HardIronP`) and return
+    (unit): update the tracker ``hi`` (:data:`HI_STATE` record) under ``hp`` (the ``kernels.FILTER_PARAMS`` record) and return
     ``(flag, cx, cy, cz)``: USE_RAW (c = m), USE_CORRECTED (c = m − b·F), REJECT (skip this sample) or, once
-    the rejection has lasted ``max_reject`` s without a break, REJECT_TIMEOUT (the caller then uses the raw field
+    the rejection has lasted ``mag_max_rejection_time`` s without a break, REJECT_TIMEOUT (the caller then uses the raw field
     at a reduced gain, as VQF after magMaxRejectionTime: an offset that tilts never reveal, e.g. on a platform
     that only yaws, must not leave the heading on the gyro forever)."""
-    if not hp.on:
+    if not (hp.mag_hard_iron != 0):
         return USE_RAW, mx, my, mz
     flag, cx, cy, cz = _step(hi, hp, mx, my, mz, vx, vy, vz, dt)
     if flag == REJECT:
         hi.t_rej += dt
-        if hi.t_rej > hp.max_reject:
+        if hi.t_rej > hp.mag_max_rejection_time:
             return REJECT_TIMEOUT, mx, my, mz
     else:
         hi.t_rej = 0.0
@@ -225,7 +178,7 @@ def _step(hi, hp, mx, my, mz, vx, vy, vz, dt):
         y0 = mx * vx + my * vy + mz * vz
         hi.ref_vert += (y0 - hi.ref_vert) / c  # sensor unit until complete
         hi.ref_count = c
-        if c * dt >= hp.init_time:
+        if c * dt >= hp.mag_hard_iron_init_time:
             hi.ref_vert /= hi.ref_norm
             hi.ref_count = -1.0
         return USE_RAW, mx, my, mz
@@ -236,13 +189,13 @@ def _step(hi, hp, mx, my, mz, vx, vy, vz, dt):
     un = nm / f
     y = ux * vx + uy * vy + uz * vz
     fz = hi.ref_vert
-    raw_ok = abs(un - 1.0) < hp.norm_th and abs(y - fz) < hp.vert_th
+    raw_ok = abs(un - 1.0) < hp.mag_hard_iron_norm_th and abs(y - fz) < hp.mag_hard_iron_vert_th
     if hi.mode < 0.5:
         if raw_ok:
             hi.t_bad = 0.0
             return USE_RAW, mx, my, mz
         hi.t_bad += dt
-        if hi.t_bad < hp.min_time:
+        if hi.t_bad < hp.mag_hard_iron_onset_time:
             return USE_RAW, mx, my, mz
         # a disturbance starts: track the offset from scratch
         hi.mode = 1.0
@@ -262,7 +215,7 @@ def _step(hi, hp, mx, my, mz, vx, vy, vz, dt):
     hi.P[2, 2] += qd
     r = y - fz - (hi.b[0] * vx + hi.b[1] * vy + hi.b[2] * vz)
     px, py, pz = _pv(hi, vx, vy, vz)
-    s2 = hp.sigma * hp.sigma
+    s2 = hp.mag_hard_iron_sigma * hp.mag_hard_iron_sigma
     sv = vx * px + vy * py + vz * pz + s2
     hi.nis += dt / (NIS_TAU + dt) * (r * r / sv - hi.nis)
     kr = dt / (RES_TAU + dt)
@@ -296,12 +249,12 @@ def _step(hi, hp, mx, my, mz, vx, vy, vz, dt):
     cz = uz - hi.b[2]
     cn = math.sqrt(cx * cx + cy * cy + cz * cz)
     yc = cx * vx + cy * vy + cz * vz
-    c_ok = abs(cn - 1.0) < hp.norm_th and abs(yc - fz) < hp.vert_th
+    c_ok = abs(cn - 1.0) < hp.mag_hard_iron_norm_th and abs(yc - fz) < hp.mag_hard_iron_vert_th
     px, py, pz = _pv(hi, vx, vy, vz)
     horiz = hi.P[0, 0] + hi.P[1, 1] + hi.P[2, 2] - (vx * px + vy * py + vz * pz)
     if raw_ok:
         hi.t_rawok += dt
-        if hi.t_rawok >= hp.ok_time and hi.res_raw <= hi.res_cor:
+        if hi.t_rawok >= hp.mag_hard_iron_ok_time and hi.res_raw <= hi.res_cor:
             # the offset is gone (magnet removed): back to the raw field
             hi.mode = 0.0
             hi.t_bad = 0.0
@@ -313,7 +266,7 @@ def _step(hi, hp, mx, my, mz, vx, vy, vz, dt):
         hi.t_rawok = 0.0
     if hi.mode > 1.5:
         # compensating: keep it while the corrected field is in the bands and the offset stays known
-        if c_ok and horiz < hp.ok_sigma * hp.ok_sigma:
+        if c_ok and horiz < hp.mag_hard_iron_ok_sigma * hp.mag_hard_iron_ok_sigma:
             hi.n_comp += 1.0
             return USE_CORRECTED, cx * f, cy * f, cz * f
         hi.t_cok = 0.0
@@ -322,8 +275,8 @@ def _step(hi, hp, mx, my, mz, vx, vy, vz, dt):
     # for confirm_time s and over a tilt change of confirm_tilt
     elif (
         c_ok
-        and abs(cn - 1.0) < 0.5 * hp.norm_th
-        and horiz < hp.ok_sigma * hp.ok_sigma
+        and abs(cn - 1.0) < 0.5 * hp.mag_hard_iron_norm_th
+        and horiz < hp.mag_hard_iron_ok_sigma * hp.mag_hard_iron_ok_sigma
         and hi.res_cor < RES_FIT * s2
         and hi.nis < NIS_OK
     ):
@@ -336,7 +289,7 @@ def _step(hi, hp, mx, my, mz, vx, vy, vz, dt):
         cv = vx * hi.v0[0] + vy * hi.v0[1] + vz * hi.v0[2]
         if cv < hi.min_cos:
             hi.min_cos = cv
-        if hi.t_cok >= hp.confirm_time and hi.min_cos <= hp.confirm_cos:
+        if hi.t_cok >= hp.mag_hard_iron_confirm_time and hi.min_cos <= hp.mag_hard_iron_confirm_cos:
             hi.mode = 2.0
             hi.n_comp += 1.0
             return USE_CORRECTED, cx * f, cy * f, cz * f

@@ -22,230 +22,84 @@ Array layouts (float64):
   :func:`step_named`; :func:`step` (per-sample path) makes them per call.  Python side: :func:`state_views`,
   :func:`nmni_views`, :func:`kalman_views` give the same names as ``numpy.record`` views of a given array.
 * ``buf`` ((N + W), 3): the thesis' bounded sample memory (N start-up samples + W window samples).
-* ``fp`` (FP_SIZE): parameters, see the ``P_*`` indices.  ``fp`` is only the transport (one array for every
-  algorithm, so the per-sample call and the batch loop share one compiled :func:`step`); :func:`step` decodes it
-  into one named record per algorithm (:class:`MadgwickP`, :class:`MahonyP`, :class:`ComplementaryP`,
-  :class:`KalmanP`, :class:`NmniP`) and the kernels read the thesis' symbols: ``p.beta``, ``p.kp``/``p.ki``,
-  ``p.alpha``, ``p.q_acc``/``p.q_bias``/``p.r``, ``p.n_bias``/``p.window``/``p.ars``.  The records are
-  ``typing.NamedTuple``s, immutable in numba and kept in registers: the same machine code as the slot loads.
+* ``fp`` (int64 buffer): the parameters, one :data:`FILTER_PARAMS` record derived from the specs of
+  :data:`nmni_fusion.params.FILTER_SPECS` by ``SpecRecord`` (one params struct, as VQF has): packed by
+  ``PARAMS.pack`` (``core.FilterConfig``), read in the kernels as ``p = filter_params(fp)`` with the parameters'
+  own names (``p.beta``, ``p.kp``/``p.ki``, ``p.alpha``, ``p.Q_acc``/``p.Q_bias``/``p.R``, ``p.n_bias``/``p.window``,
+  ``p.nmni_ars_rad``, ``p.motion_bias_tau`` ...).  No offset, packer or decoder is kept by hand.
 """
 
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
 from imu_driver.common.numba_cache import purge_if_changed
-from imu_driver.common.slot_records import record_view, slot_record
+from imu_driver.common import slot_records as SLOT_RECORDS_MODULE
+from imu_driver.common.slot_records import SpecRecord, record_view, slot_record
 
 from . import hardiron as HIK
 from . import magdist as MDK
+from . import params as PARAMS_MODULE
+from .params import FILTER_SPECS
 
 # ---- algorithm codes -----------------------------------------------------------------------------------
 A_MADGWICK, A_MAHONY, A_COMPLEMENTARY, A_KALMAN = 0, 1, 2, 3
 ALGO_CODES = {"madgwick": A_MADGWICK, "mahony": A_MAHONY, "complementary": A_COMPLEMENTARY, "kalman": A_KALMAN}
 
-# ---- parameter vector ----------------------------------------------------------------------------------
-# Slots 0..2 hold the algorithm's own gains; their names per algorithm (the kernels never index them, they read
-# the records below):
-P_BETA = 0  # Madgwick β (rad/s)
-P_KP = 0  # Mahony Kp
-P_KI = 1  # Mahony Ki
-P_ALPHA = 0  # complementary α
-P_Q_ACC = 0  # Kalman Q_acc (process noise of the angle)
-P_Q_BIAS = 1  # Kalman Q_bias (process noise of the gyro bias)
-P_R = 2  # Kalman R (measurement noise)
-P_GAIN, P_GAIN2, P_GAIN3 = 0, 1, 2  # the generic names of slots 0..2 (kept for existing callers)
-P_NMNI = 3  # 1 = NMNI gating on
-P_N = 4  # start-up bias samples N
-P_W = 5  # threshold window n (= W)
-P_ARS = 6  # ARS in rad/s
-P_IMPROVED = 7  # 1 = improved variant
-P_REST_TAU = 8  # improved: rest bias re-estimation time constant (s), 0 = off
-P_MBIAS_TAU = 9  # improved: in-motion bias estimation from the tilt correction, time constant (s), 0 = off
-P_LEAD = 10  # improved: output lead (s): q_out = q ⊗ exp(½ lead ω) (output only, not state)
-P_JOINT = 11  # improved: 1 = gate the three axes jointly (any axis moving -> all pass)
-P_ACC_TAU = 12  # improved: time constant of the world-frame accelerometer low-pass (s), 0 = off
-P_MAG_K = 13  # improved: heading-only magnetometer correction rate (1/s)
-P_ACC_ORDER = 14  # improved: order of the strapdown-frame acc low-pass (1 = first order, 2 = Butterworth)
-P_MBIAS_MAX = 15  # improved: bound of the in-motion bias correction per axis (rad/s)
-P_MD = 16  # improved 9D: magnetic-disturbance detector parameters (magdist.MDP_*)
-P_FORM = P_MD + MDK.MDP_SIZE  # formulation: Madgwick 9D magnetometer gradient (MAG_*), Kalman process model (KF_*)
-P_MAG_INIT = P_FORM + 1  # improved 9D: 1 = average the first headings (gain max(k, 1/n), as VQF's kMagInit)
-P_CONFIRM = P_MAG_INIT + 1  # improved: consecutive moving samples that confirm a motion onset (≤ 1 = off)
-P_HI = P_CONFIRM + 1  # improved 9D: hard-iron tracker parameters (hardiron.HIP_*)
-P_MAG_K_CLEAN = P_HI + HIK.HIP_SIZE  # improved 9D: heading gain 1/mag_tau_clean of a clean field (0 = off)
-P_MAG_CLEAN_T = P_MAG_K_CLEAN + 1  # improved 9D: clean time before P_MAG_K_CLEAN applies (s)
-P_MAG_CLEAN_BAND = P_MAG_CLEAN_T + 1  # improved 9D: fraction of the disturbance bands of a clean field
-P_STARTUP = P_MAG_CLEAN_BAND + 1  # NMNI start-up: STARTUP_FIRST_REST (0) or STARTUP_THESIS (1)
-P_TILT = P_STARTUP + 1  # complementary / Kalman: TILT_QUATERNION (0) or TILT_EULER (1, the thesis)
-P_ACC_INIT = P_TILT + 1  # improved: 1 = average the first acc_lowpass_tau s and align the tilt fully
-P_MBIAS_TAU0 = P_ACC_INIT + 1  # improved: initial time constant of the in-motion bias estimate (s), 0 = fixed
-FP_SIZE = P_MBIAS_TAU0 + 1
+# ---- parameter record ----------------------------------------------------------------------------------
+#: The kernels' one params struct, derived from the specs by ``SpecRecord`` (never laid out by hand): one field per
+#: parameter of every spec below, under the parameter's own name (``p.beta``, ``p.kp``, ``p.Q_acc``,
+#: ``p.rest_bias_tau``, ``p.mag_norm_th`` ...); bools are 0/1, strings with choices their codes (``p.mag_gradient ==
+#: MAG_TANGENTIAL``), angles also in radians (``p.nmni_ars_rad``, ``p.mag_dip_th_rad``).  Not parameters:
+#:
+#: * ``nmni``, ``improved``: NMNI gating on, the improved variant (resolved by ``core.FilterConfig``);
+#: * ``n_bias``, ``window``: N and n (= W) as sample counts, resolved from the durations and the rate;
+#: * ``mag_k``, ``mag_k_clean``: the heading gains 1/mag_tau and 1/mag_tau_clean (0 = off);
+#: * ``mag_hard_iron_confirm_cos``: cos(mag_hard_iron_confirm_tilt).
+PARAMS = SpecRecord(
+    FILTER_SPECS,
+    flags=True,
+    seconds_ns=False,
+    extra={"nmni": np.int64, "improved": np.int64, "n_bias": np.int64, "window": np.int64},
+    derived={
+        "mag_k": (np.float64, lambda v: 1.0 / v.mag_tau if v.mag_tau > 0 else 0.0),
+        "mag_k_clean": (np.float64, lambda v: 1.0 / v.mag_tau_clean if v.mag_tau_clean > 0.0 else 0.0),
+        "mag_hard_iron_confirm_cos": (np.float64, lambda v: math.cos(math.radians(v.mag_hard_iron_confirm_tilt))),
+    },
+)
+FILTER_PARAMS = PARAMS.dtype
 
-# complementary / Kalman tilt formulations (fp[P_TILT])
-TILT_QUATERNION, TILT_EULER = 0, 1
-TILT_FORMS = {"quaternion": TILT_QUATERNION, "euler": TILT_EULER}
-
-# NMNI start-up modes (fp[P_STARTUP], NmniP.startup)
-STARTUP_FIRST_REST, STARTUP_THESIS = 0, 1
-STARTUP_MODES = {"first_rest": STARTUP_FIRST_REST, "rest_at_power_up": STARTUP_THESIS}
-
-
-def pack_improved(fp, imp) -> None:
-    """Write the in-motion-bias / rest-low-pass / rejection fields of an ``ImprovedParams`` into ``fp``."""
-    fp[P_MBIAS_TAU] = imp.motion_bias_tau
-    fp[P_MBIAS_MAX] = math.radians(imp.motion_bias_max)
-    fp[P_ACC_ORDER] = imp.acc_lowpass_order
-    fp[P_LEAD] = imp.output_lead
-    fp[P_ACC_INIT] = 1.0 if imp.acc_init_average else 0.0
-    fp[P_MBIAS_TAU0] = imp.motion_bias_tau_init
-    fp[P_MAG_INIT] = 1.0 if imp.mag_init_average else 0.0
-    fp[P_MAG_K_CLEAN] = 1.0 / imp.mag_tau_clean if imp.mag_tau_clean > 0.0 else 0.0
-    fp[P_MAG_CLEAN_T] = imp.mag_clean_time
-    fp[P_MAG_CLEAN_BAND] = imp.mag_clean_band
-    fp[P_MD + MDK.MDP_ON] = 1.0 if imp.mag_dist_rejection else 0.0
-    fp[P_MD + MDK.MDP_NORM_TH] = imp.mag_norm_th
-    fp[P_MD + MDK.MDP_DIP_TH] = math.radians(imp.mag_dip_th)
-    fp[P_MD + MDK.MDP_MIN_UNDIST] = imp.mag_min_undisturbed_time
-    fp[P_MD + MDK.MDP_NEW_TIME] = imp.mag_new_time
-    fp[P_MD + MDK.MDP_MAX_REJECT] = imp.mag_max_rejection_time
-    fp[P_MD + MDK.MDP_FACTOR] = imp.mag_rejection_factor
-    fp[P_MD + MDK.MDP_REF_TAU] = imp.mag_ref_tau
-    fp[P_MD + MDK.MDP_RECOVER_TAU] = imp.mag_recover_tau
-    fp[P_MD + MDK.MDP_RECOVER_TIME] = imp.mag_recover_time
-    fp[P_MD + MDK.MDP_CURRENT_TAU] = imp.mag_current_tau
-    fp[P_MD + MDK.MDP_NEW_MIN_GYR] = math.radians(imp.mag_new_min_gyr)
-    fp[P_HI + HIK.HIP_ON] = 1.0 if imp.mag_hard_iron else 0.0
-    fp[P_HI + HIK.HIP_INIT_TIME] = imp.mag_hard_iron_init_time
-    fp[P_HI + HIK.HIP_NORM_TH] = imp.mag_hard_iron_norm_th
-    fp[P_HI + HIK.HIP_VERT_TH] = imp.mag_hard_iron_vert_th
-    fp[P_HI + HIK.HIP_MIN_TIME] = imp.mag_hard_iron_onset_time
-    fp[P_HI + HIK.HIP_OK_TIME] = imp.mag_hard_iron_ok_time
-    fp[P_HI + HIK.HIP_SIGMA] = imp.mag_hard_iron_sigma
-    fp[P_HI + HIK.HIP_OK_SIGMA] = imp.mag_hard_iron_ok_sigma
-    fp[P_HI + HIK.HIP_MAX_REJECT] = imp.mag_max_rejection_time
-    fp[P_HI + HIK.HIP_CONFIRM_TIME] = imp.mag_hard_iron_confirm_time
-    fp[P_HI + HIK.HIP_CONFIRM_COS] = math.cos(math.radians(imp.mag_hard_iron_confirm_tilt))
-
-
-# Madgwick 9D magnetometer gradient forms (fp[P_FORM])
-MAG_PUBLISHED, MAG_TANGENTIAL, MAG_IMU_TOOLS_ENU = 0, 1, 2
-MAG_FORMS = {"published": MAG_PUBLISHED, "tangential": MAG_TANGENTIAL, "imu_tools_enu": MAG_IMU_TOOLS_ENU}
-# Kalman process models (fp[P_FORM])
-KF_RATE_INPUT, KF_NO_INPUT = 0, 1
-KF_FORMS = {"rate_input": KF_RATE_INPUT, "no_input": KF_NO_INPUT}
-
-
-# ---- named parameter records (decoded from fp by step(); read like the thesis' symbols) ---------------
-class MadgwickP(NamedTuple):
-    """Madgwick: gradient-descent step size β (rad/s); ``mag_form`` = 9D magnetometer gradient (MAG_*)."""
-
-    beta: float
-    mag_form: int
-
-
-class MahonyP(NamedTuple):
-    """Mahony: proportional gain Kp and integral gain Ki of the PI correction."""
-
-    kp: float
-    ki: float
-
-
-class ComplementaryP(NamedTuple):
-    """Complementary filter: weight α of the gyro-integrated angle (1 − α for the accel/mag angle)."""
-
-    alpha: float
-
-
-class KalmanP(NamedTuple):
-    """Per-axis [θ, b] Kalman filter: process noise Q_acc (angle), Q_bias (gyro bias), measurement noise R;
-    ``form`` = process model (KF_*)."""
-
-    q_acc: float
-    q_bias: float
-    r: float
-    form: int
-
-
-class NmniP(NamedTuple):
-    """NMNI gating: N start-up bias samples, threshold window n (= W), ARS (rad/s, one gyro quantisation
-    step); improved-variant options: ``joint`` (gate the three axes jointly), ``rest_tau`` (rest bias
-    re-estimation time constant, s, 0 = off)."""
-
-    n_bias: int
-    window: int
-    ars: float
-    improved: bool
-    joint: bool
-    rest_tau: float
-    confirm: int = 1
-    startup: int = STARTUP_FIRST_REST
+# codes of the string parameters, as the record holds them
+#: complementary / Kalman tilt formulations (``p.tilt_form``)
+TILT_FORMS = PARAMS.codes("tilt_form")
+TILT_QUATERNION, TILT_EULER = TILT_FORMS["quaternion"], TILT_FORMS["euler"]
+#: NMNI start-up modes (``p.nmni_startup``)
+STARTUP_MODES = PARAMS.codes("nmni_startup")
+STARTUP_FIRST_REST, STARTUP_THESIS = STARTUP_MODES["first_rest"], STARTUP_MODES["rest_at_power_up"]
+#: Madgwick 9D magnetometer gradient forms (``p.mag_gradient``)
+MAG_FORMS = PARAMS.codes("mag_gradient")
+MAG_PUBLISHED, MAG_TANGENTIAL, MAG_IMU_TOOLS_ENU = (
+    MAG_FORMS["published"],
+    MAG_FORMS["tangential"],
+    MAG_FORMS["imu_tools_enu"],
+)
+#: Kalman process models (``p.kalman_form``)
+KF_FORMS = PARAMS.codes("kalman_form")
+KF_RATE_INPUT, KF_NO_INPUT = KF_FORMS["rate_input"], KF_FORMS["no_input"]
 
 
 @njit(cache=True, inline="always")
-def madgwick_params(fp):
-    return MadgwickP(fp[P_BETA], int(fp[P_FORM]))
+def filter_params(fp):
+    """The packed parameter buffer ``fp`` (int64, :meth:`SpecRecord.pack`) as a :data:`FILTER_PARAMS` record."""
+    return fp.view(FILTER_PARAMS)[0]
 
 
-@njit(cache=True, inline="always")
-def mahony_params(fp):
-    return MahonyP(fp[P_KP], fp[P_KI])
-
-
-@njit(cache=True, inline="always")
-def complementary_params(fp):
-    return ComplementaryP(fp[P_ALPHA])
-
-
-@njit(cache=True, inline="always")
-def kalman_params(fp):
-    return KalmanP(fp[P_Q_ACC], fp[P_Q_BIAS], fp[P_R], int(fp[P_FORM]))
-
-
-@njit(cache=True, inline="always")
-def nmni_params(fp):
-    return NmniP(
-        int(fp[P_N]),
-        int(fp[P_W]),
-        fp[P_ARS],
-        fp[P_IMPROVED] > 0.5,
-        fp[P_JOINT] > 0.5,
-        fp[P_REST_TAU],
-        int(fp[P_CONFIRM]),
-        int(fp[P_STARTUP]),
-    )
-
-
-def pack_params(fp, rec) -> None:
-    """Write one algorithm record (Python side) into its ``fp`` slots: the inverse of ``*_params(fp)``."""
-    if isinstance(rec, MadgwickP):
-        fp[P_BETA] = rec.beta
-        fp[P_FORM] = rec.mag_form
-    elif isinstance(rec, MahonyP):
-        fp[P_KP] = rec.kp
-        fp[P_KI] = rec.ki
-    elif isinstance(rec, ComplementaryP):
-        fp[P_ALPHA] = rec.alpha
-    elif isinstance(rec, KalmanP):
-        fp[P_Q_ACC] = rec.q_acc
-        fp[P_Q_BIAS] = rec.q_bias
-        fp[P_R] = rec.r
-        fp[P_FORM] = rec.form
-    elif isinstance(rec, NmniP):
-        fp[P_N] = rec.n_bias
-        fp[P_W] = rec.window
-        fp[P_ARS] = rec.ars
-        fp[P_IMPROVED] = 1.0 if rec.improved else 0.0
-        fp[P_JOINT] = 1.0 if rec.joint else 0.0
-        fp[P_REST_TAU] = rec.rest_tau
-        fp[P_CONFIRM] = rec.confirm
-        fp[P_STARTUP] = rec.startup
-    else:
-        raise TypeError(f"not a kernel parameter record: {rec!r}")
+def params_view(fp):
+    """Python side: ``fp`` as a ``numpy.record`` with the kernels' field names (same memory)."""
+    return PARAMS.view(fp)
 
 
 # ---- filter state --------------------------------------------------------------------------------------
@@ -601,7 +455,7 @@ def _cal_feed(n, buf, p, gx, gy, gz, ax, ay, az, use_acc):
     n_bias = p.n_bias
     n_win = p.window
     c = int(n.count)
-    first = p.startup != STARTUP_THESIS
+    first = p.nmni_startup != STARTUP_THESIS
     if first:
         if c == 0:
             _cal_seed(n, buf, gx, gy, gz, ax, ay, az, use_acc)
@@ -636,7 +490,7 @@ def _cal_feed(n, buf, p, gx, gy, gz, ax, ay, az, use_acc):
         buf[c, 1] = gy
         buf[c, 2] = gz
         if c == n_bias - 1:
-            if not _robust_bias(n, buf, n_bias, p.ars):
+            if not _robust_bias(n, buf, n_bias, p.nmni_ars_rad):
                 if first:
                     n.cal_restarts += 1.0
                     n.count = 0.0
@@ -651,7 +505,7 @@ def _cal_feed(n, buf, p, gx, gy, gz, ax, ay, az, use_acc):
     buf[c, 1] = abs(gy - n.bias[1])
     buf[c, 2] = abs(gz - n.bias[2])
     if c == n_bias + n_win - 1:
-        if not _robust_threshold(n, buf, n_bias, n_win, p.ars):
+        if not _robust_threshold(n, buf, n_bias, n_win, p.nmni_ars_rad):
             if first:
                 n.cal_restarts += 1.0
                 n.count = 0.0
@@ -664,7 +518,7 @@ def _cal_feed(n, buf, p, gx, gy, gz, ax, ay, az, use_acc):
 @njit(cache=True, inline="always")
 def nmni_step(n, buf, p, gx, gy, gz, dt, held=False, ax=0.0, ay=0.0, az=0.0, use_acc=False):
     """Gate one raw gyro sample on the NMNI state ``n`` (:data:`NMNI_STATE` record) with the parameters ``p``
-    (:class:`NmniP`: N = ``p.n_bias``, n = ``p.window``, ARS = ``p.ars``); writes the gated rate to ``n.g``;
+    (:class:`NmniP`: N = ``p.n_bias``, n = ``p.window``, ARS = ``p.nmni_ars_rad``); writes the gated rate to ``n.g``;
     returns True if all axes are stationary.
 
     ``held``: the sample repeats the previous raw gyro sample (a sensor that updates slower than it is read): it
@@ -672,7 +526,7 @@ def nmni_step(n, buf, p, gx, gy, gz, dt, held=False, ax=0.0, ay=0.0, az=0.0, use
     re-estimates the bias at rest.  ``ax, ay, az`` (unit, ``use_acc``): the accelerometer direction, used by the
     first-rest start-up to tell a rest from a slow rotation.
 
-    Start-up (``p.startup``): STARTUP_FIRST_REST (default): until a bias and a threshold exist the rate passes
+    Start-up (``p.nmni_startup``): STARTUP_FIRST_REST (default): until a bias and a threshold exist the rate passes
     ungated with the current bias removed (0, or a stored bias) and the filter integrates it; the window fills
     only at a real rest, whenever that comes.  STARTUP_THESIS: the thesis' start-up, the sensor assumed at rest
     at power-up: the N + n calibration samples are output as zero rate and motion restarts the calibration."""
@@ -683,7 +537,7 @@ def nmni_step(n, buf, p, gx, gy, gz, dt, held=False, ax=0.0, ay=0.0, az=0.0, use
     if c < n_bias + n_win:
         if not held:
             _cal_feed(n, buf, p, gx, gy, gz, ax, ay, az, use_acc)
-        if p.startup == STARTUP_THESIS:
+        if p.nmni_startup == STARTUP_THESIS:
             # the thesis: the sensor is assumed at rest -> output zero rate
             if int(n.count) >= n_bias:
                 n.calibrated = 1.0
@@ -698,17 +552,17 @@ def nmni_step(n, buf, p, gx, gy, gz, dt, held=False, ax=0.0, ay=0.0, az=0.0, use
             n.stationary[j] = 0.0
         return False
     # gating: |ω − ω_bias| ≤ ω_th -> 0 (stationary), renovating the threshold within one ARS step
-    ars = p.ars
+    ars = p.nmni_ars_rad
     m0 = _gate(n, 0, gx - n.bias[0], ars)
     m1 = _gate(n, 1, gy - n.bias[1], ars)
     m2 = _gate(n, 2, gz - n.bias[2], ars)
     still = not (m0 or m1 or m2)
-    if not still and p.improved and p.joint:
+    if not still and p.improved != 0 and p.joint_gating != 0:
         # improved: one axis moving -> the others pass too (small real rates are not cut off)
         n.g[0] = gx - n.bias[0]
         n.g[1] = gy - n.bias[1]
         n.g[2] = gz - n.bias[2]
-    if p.improved and p.confirm > 1:
+    if p.improved != 0 and p.motion_confirm_samples > 1:
         # improved onset confirmation: from rest, a motion counts only after p.confirm consecutive moving
         # samples, so a lone noise sample above the threshold is not integrated (at rest it would be a random
         # walk of the heading).  The held-back rates are released with the confirming sample, so a real
@@ -719,7 +573,7 @@ def nmni_step(n, buf, p, gx, gy, gz, dt, held=False, ax=0.0, ay=0.0, az=0.0, use
             for j in range(3):
                 n.psum[j] = 0.0
         elif n.moving < 0.5:
-            if n.pend + 1.0 < p.confirm:
+            if n.pend + 1.0 < p.motion_confirm_samples:
                 n.pend += 1.0
                 for j in range(3):
                     n.psum[j] += n.g[j]
@@ -730,9 +584,9 @@ def nmni_step(n, buf, p, gx, gy, gz, dt, held=False, ax=0.0, ay=0.0, az=0.0, use
                 n.psum[j] = 0.0
             n.pend = 0.0
             n.moving = 1.0
-    if still and p.improved and p.rest_tau > 0.0 and not held:
+    if still and p.improved != 0 and p.rest_bias_tau > 0.0 and not held:
         # improved: re-estimate the bias while all three axes are at rest (first-order low-pass)
-        k = dt / (p.rest_tau + dt)
+        k = dt / (p.rest_bias_tau + dt)
         n.bias[0] += k * (gx - n.bias[0])
         n.bias[1] += k * (gy - n.bias[1])
         n.bias[2] += k * (gz - n.bias[2])
@@ -977,9 +831,9 @@ def _madgwick(q, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc, use_mag, p, dt):
         )
         s3 = 4.0 * xx * z - 2.0 * x * ax + 4.0 * yy * z - 2.0 * y * ay
         if use_mag:
-            if p.mag_form == MAG_TANGENTIAL:
+            if p.mag_gradient == MAG_TANGENTIAL:
                 m0, m1, m2, m3 = _mag_tangential(w, x, y, z, mx, my, mz)
-            elif p.mag_form == MAG_IMU_TOOLS_ENU:
+            elif p.mag_gradient == MAG_IMU_TOOLS_ENU:
                 m0, m1, m2, m3 = _mag_imu_tools_enu(w, x, y, z, mx, my, mz)
             else:
                 m0, m1, m2, m3 = _mag_published(w, x, y, z, mx, my, mz)
@@ -1090,8 +944,8 @@ def _kalman(s, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc, use_mag, p, dt):
         ra = math.atan2(ay, az)
         pa = math.atan2(-ax, math.sqrt(ay * ay + az * az))
         # wrap the roll measurement next to the prediction so the innovation never jumps by 2π
-        kalman_update(kr, roll + _wrap(ra - roll), dr, dt, p.q_acc, p.q_bias, p.r, p.form)
-        kalman_update(kp, pa, dp, dt, p.q_acc, p.q_bias, p.r, p.form)
+        kalman_update(kr, roll + _wrap(ra - roll), dr, dt, p.Q_acc, p.Q_bias, p.R, p.kalman_form)
+        kalman_update(kp, pa, dp, dt, p.Q_acc, p.Q_bias, p.R, p.kalman_form)
         kr.theta = _wrap(kr.theta)
     else:
         # gyro only: θ += Δt (rate − b)
@@ -1100,7 +954,7 @@ def _kalman(s, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc, use_mag, p, dt):
     yaw = ky.theta
     if use_mag and use_acc:
         ya = _heading(kr.theta, kp.theta, mx, my, mz)
-        kalman_update(ky, yaw + _wrap(ya - yaw), dy, dt, p.q_acc, p.q_bias, p.r, p.form)
+        kalman_update(ky, yaw + _wrap(ya - yaw), dy, dt, p.Q_acc, p.Q_bias, p.R, p.kalman_form)
         ky.theta = _wrap(ky.theta)
     else:
         ky.theta = _wrap(yaw + dt * (dy - ky.b))
@@ -1216,8 +1070,8 @@ def _kalman_q(s, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc, use_mag, p, dt):
     kp.theta = 0.0
     kr.b = 0.0
     kp.b = 0.0
-    cx = kalman_update(kr, ex, 0.0, dt, p.q_acc, p.q_bias, p.r, p.form)
-    cy = kalman_update(kp, ey, 0.0, dt, p.q_acc, p.q_bias, p.r, p.form)
+    cx = kalman_update(kr, ex, 0.0, dt, p.Q_acc, p.Q_bias, p.R, p.kalman_form)
+    cy = kalman_update(kp, ey, 0.0, dt, p.Q_acc, p.Q_bias, p.R, p.kalman_form)
     dbx = kr.b
     dby = kp.b
     dbz = 0.0
@@ -1226,7 +1080,7 @@ def _kalman_q(s, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc, use_mag, p, dt):
         ez = _heading_error(s.q, mx, my, mz)
         ky.theta = 0.0
         ky.b = 0.0
-        cz = kalman_update(ky, ez, 0.0, dt, p.q_acc, p.q_bias, p.r, p.form)
+        cz = kalman_update(ky, ez, 0.0, dt, p.Q_acc, p.Q_bias, p.R, p.kalman_form)
         dbz = ky.b
         _rotate_world(s.q, 0.0, 0.0, cz)
     # the bias estimates are rates about world axes (a drift of the correction, θ' = θ − Δt·b): the sensor-frame
@@ -1329,27 +1183,27 @@ def _butter(s, ex, ey, ez, tau, dt):
 
 
 @njit(cache=True, inline="always")
-def _improved(s, n, fp, still, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc, use_mag, dt):
+def _improved(s, n, p, still, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc, use_mag, dt):
     """Improved structure: q = δ ⊗ q_g.  q_g integrates the (NMNI-gated) gyro only; the raw specific force
-    is rotated into the strapdown frame I by q_g and low-passed there (time constant P_ACC_TAU, first order or
-    Butterworth by P_ACC_ORDER); δ is corrected by the same Madgwick / Mahony step (zero rate) towards the
-    low-passed direction.  In-motion bias estimation (P_MBIAS_TAU): the correction rate of δ, ω_δ (frame I),
+    is rotated into the strapdown frame I by q_g and low-passed there (time constant ``p.acc_lowpass_tau``, first order or
+    Butterworth by ``p.acc_lowpass_order``); δ is corrected by the same Madgwick / Mahony step (zero rate) towards the
+    low-passed direction.  In-motion bias estimation (``p.motion_bias_tau``): the correction rate of δ, ω_δ (frame I),
     is what a residual gyro bias b would cause (ω_δ = −R(q_g) b), so b ← b − R(q_g)ᵀ ω_δ Δt/τ is learnt and
     subtracted from the gated rate while moving (NMNI's rest gating keeps its own bias).  9D: the magnetometer corrects heading only (rotation of δ about the world
     vertical at rate kmag·ψ, ψ = heading error of the horizontal field), so magnetic disturbances never
     tilt the estimate."""
-    thesis_start = fp[P_STARTUP] > 0.5
-    if (n.adopt > 0.5 and not thesis_start) or (thesis_start and n.count < fp[P_N] + fp[P_W]):
+    thesis_start = p.nmni_startup == STARTUP_THESIS
+    if (n.adopt > 0.5 and not thesis_start) or (thesis_start and n.count < p.n_bias + p.window):
         # a start-up bias was just adopted at rest (it contains whatever the in-motion estimate had learnt), or the
         # thesis start-up is (re)calibrating: no in-motion correction on top of it
         s.b_motion[0] = 0.0
         s.b_motion[1] = 0.0
         s.b_motion[2] = 0.0
-        s.mb_t = fp[P_MBIAS_TAU]  # a bias from a rest: the in-motion estimate only follows slow changes of it
-    tau = fp[P_ACC_TAU]
+        s.mb_t = p.motion_bias_tau  # a bias from a rest: the in-motion estimate only follows slow changes of it
+    tau = p.acc_lowpass_tau
     k = dt / (tau + dt)
-    kmag = fp[P_MAG_K]
-    if not still and fp[P_MBIAS_TAU] > 0.0:
+    kmag = p.mag_k
+    if not still and p.motion_bias_tau > 0.0:
         # moving: remove the in-motion bias estimate too (at rest NMNI already outputs zero rate)
         gx -= s.b_motion[0]
         gy -= s.b_motion[1]
@@ -1357,7 +1211,7 @@ def _improved(s, n, fp, still, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc
     _integrate(s.q_g, gx, gy, gz, dt)
     if use_acc:
         ex, ey, ez = _rotate(s.q_g, ax, ay, az)
-        averaging = fp[P_ACC_INIT] > 0.5 and s.acc_init_t < tau
+        averaging = p.acc_init_average != 0 and s.acc_init_t < tau
         if averaging:
             # start-up (VQF's filter initialisation): the first τ seconds of the strapdown-frame specific force are
             # averaged (running mean) and the tilt is aligned with that average fully at every sample, so a start
@@ -1370,7 +1224,7 @@ def _improved(s, n, fp, still, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc
             ly = s.a_lp[1] + kn * (ey - s.a_lp[1])
             lz = s.a_lp[2] + kn * (ez - s.a_lp[2])
             s.bw_coef[0] = 0.0
-        elif fp[P_ACC_ORDER] > 1.5:
+        elif p.acc_lowpass_order >= 2:
             lx, ly, lz = _butter(s, ex, ey, ez, tau, dt)
         else:
             lx = s.a_lp[0] + k * (ex - s.a_lp[0])
@@ -1401,7 +1255,7 @@ def _improved(s, n, fp, still, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc
                     0.0,
                     True,
                     False,
-                    madgwick_params(fp),
+                    p,
                     dt,
                 )
             else:
@@ -1419,10 +1273,15 @@ def _improved(s, n, fp, still, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc
                     0.0,
                     True,
                     False,
-                    mahony_params(fp),
+                    p,
                     dt,
                 )
-            if fp[P_MBIAS_TAU] > 0.0 and not still and dt > 0.0 and (not thesis_start or n.count >= fp[P_N] + fp[P_W]):
+            if (
+                p.motion_bias_tau > 0.0
+                and not still
+                and dt > 0.0
+                and (not thesis_start or n.count >= p.n_bias + p.window)
+            ):
                 # r = δ_old* ⊗ δ_new: the correction rotation of δ in frame I; ω_δ ≈ 2 r_vec / Δt
                 e0, e1, e2, e3 = s.delta[0], s.delta[1], s.delta[2], s.delta[3]
                 r1 = d0 * e1 - d1 * e0 - d2 * e3 + d3 * e2
@@ -1437,12 +1296,12 @@ def _improved(s, n, fp, still, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc
                 # gain schedule: the time constant starts at motion_bias_tau_init and grows with the estimation
                 # time up to motion_bias_tau (a running mean at first: a large bias is found in seconds, a good
                 # one is then kept steady)
-                tau_b = fp[P_MBIAS_TAU]
-                if fp[P_MBIAS_TAU0] > 0.0:
-                    tau_b = min(tau_b, fp[P_MBIAS_TAU0] + s.mb_t)
+                tau_b = p.motion_bias_tau
+                if p.motion_bias_tau_init > 0.0:
+                    tau_b = min(tau_b, p.motion_bias_tau_init + s.mb_t)
                     s.mb_t += dt
                 c = -2.0 / tau_b
-                bmax = fp[P_MBIAS_MAX]
+                bmax = p.motion_bias_max_rad
                 for j in range(3):
                     bj = bx if j == 0 else (by if j == 1 else bz)
                     v = s.b_motion[j] + c * bj
@@ -1451,15 +1310,14 @@ def _improved(s, n, fp, still, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc
                     s.b_motion[j] = v
         if use_mag and kmag > 0.0:
             gn = math.sqrt(gx * gx + gy * gy + gz * gz)
-            hp = HIK.hi_params(fp, P_HI)
             flag = HIK.USE_RAW
-            if hp.on:
+            if p.mag_hard_iron != 0:
                 # hard-iron tracking on the raw field, with the world vertical in the sensor frame from the tilt
                 # (v = R(q_g)ᵀ R(δ)ᵀ z, after this sample's tilt correction; the magnetometer never tilts δ)
                 vx, vy, vz = _rot(s.delta[0], -s.delta[1], -s.delta[2], -s.delta[3], 0.0, 0.0, 1.0)
                 vx, vy, vz = _rot(s.q_g[0], -s.q_g[1], -s.q_g[2], -s.q_g[3], vx, vy, vz)
                 mn = s.m_norm
-                flag, cx, cy, cz = HIK.hard_iron_step(s.hi, hp, mx * mn, my * mn, mz * mn, vx, vy, vz, dt)
+                flag, cx, cy, cz = HIK.hard_iron_step(s.hi, p, mx * mn, my * mn, mz * mn, vx, vy, vz, dt)
                 if flag == HIK.USE_CORRECTED:
                     cn = math.sqrt(cx * cx + cy * cy + cz * cz)
                     if cn > 0.0:
@@ -1473,32 +1331,30 @@ def _improved(s, n, fp, still, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc
             ix, iy, iz = _rotate(s.q_g, mx, my, mz)
             wx, wy, wz = _rotate(s.delta, ix, iy, iz)
             # magnetic-disturbance detection on the world-frame field (norm, dip): the gain to use now
-            km = MDK.mag_gate(
-                s.md, MDK.mag_params(fp, P_MD), gn, s.m_norm, -math.asin(min(max(wz, -1.0), 1.0)), kmag, dt
-            )
+            km = MDK.mag_gate(s.md, p, gn, s.m_norm, -math.asin(min(max(wz, -1.0), 1.0)), kmag, dt)
             if flag == HIK.REJECT:
                 km = 0.0
             elif flag == HIK.REJECT_TIMEOUT:
-                km = km / fp[P_MD + MDK.MDP_FACTOR]
-            kc = fp[P_MAG_K_CLEAN]
+                km = km / p.mag_rejection_factor
+            kc = p.mag_k_clean
             if kc > 0.0:
                 # a field that has stayed clean for mag_clean_time (no disturbance, no hard-iron activity, the
                 # detector's low-passed norm and dip within mag_clean_band of its bands) is followed at the faster
                 # clean-field gain; anything else restarts the hold
                 md = s.md
-                bf = fp[P_MAG_CLEAN_BAND]
+                bf = p.mag_clean_band
                 if (
                     md.dist > 0.5
                     or flag != HIK.USE_RAW
                     or (
                         md.ref_norm > 0.0
                         and (
-                            abs(md.lp_norm - md.ref_norm) > bf * fp[P_MD + MDK.MDP_NORM_TH] * md.ref_norm
-                            or abs(md.lp_dip - md.ref_dip) > bf * fp[P_MD + MDK.MDP_DIP_TH]
+                            abs(md.lp_norm - md.ref_norm) > bf * p.mag_norm_th * md.ref_norm
+                            or abs(md.lp_dip - md.ref_dip) > bf * p.mag_dip_th_rad
                         )
                     )
                 ):
-                    s.mag_hold = fp[P_MAG_CLEAN_T]
+                    s.mag_hold = p.mag_clean_time
                 elif s.mag_hold > 0.0:
                     s.mag_hold = max(s.mag_hold - dt, 0.0)
                 elif km == kmag and kc > kmag:
@@ -1507,7 +1363,7 @@ def _improved(s, n, fp, still, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc
                 psi = math.atan2(wx, wy)  # angle of the horizontal field east of north
                 kk = min(km * dt, 1.0)
                 ki = s.mag_init_k
-                if ki > 0.0 and fp[P_MAG_INIT] > 0.5:
+                if ki > 0.0 and p.mag_init_average != 0:
                     # the first headings are averaged (gain 1, 1/2, 1/3 ... until it falls below the regular
                     # gain), not taken from one noisy sample and then converged at 1/mag_tau (VQF's kMagInit)
                     if ki > kk:
@@ -1531,7 +1387,7 @@ def _improved(s, n, fp, still, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc
     q[1] = a0 * b1 + a1 * b0 + a2 * b3 - a3 * b2
     q[2] = a0 * b2 - a1 * b3 + a2 * b0 + a3 * b1
     q[3] = a0 * b3 + a1 * b2 - a2 * b1 + a3 * b0
-    lead = fp[P_LEAD]
+    lead = p.output_lead
     if lead != 0.0:
         # output lead (s): the orientation lead ahead along the current (gated, bias-corrected) body rate
         # q ⊗ exp(½ θ n) with θ = |ω|·lead; s.q is output only (the state is q_g and δ)
@@ -1558,12 +1414,15 @@ def step(st, nm, buf, fp, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_mag, dt)
     SKIPPED: gyro or acc non-finite, or dt invalid (state untouched); GYRO_ONLY: acc has zero norm.
     Magnetometer samples that are non-finite or zero fall back to the 6D update.
     """
-    return step_named(filter_state(st), nmni_state(nm), buf, fp, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_mag, dt)
+    return step_named(
+        filter_state(st), nmni_state(nm), buf, filter_params(fp), algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_mag, dt
+    )
 
 
 @njit(cache=True, inline="always")
-def step_named(s, n, buf, fp, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_mag, dt):
-    """:func:`step` on the state records ``s`` (:data:`FILTER_STATE`) and ``n`` (:data:`NMNI_STATE`)."""
+def step_named(s, n, buf, p, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_mag, dt):
+    """:func:`step` on the state records ``s`` (:data:`FILTER_STATE`) and ``n`` (:data:`NMNI_STATE`) with the
+    parameter record ``p`` (:data:`FILTER_PARAMS`)."""
     if (
         not (
             math.isfinite(gx)
@@ -1606,12 +1465,12 @@ def step_named(s, n, buf, fp, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_mag,
         ay *= na
         az *= na
         _init(s, ax, ay, az, mx, my, mz, use_mag, math.sqrt(na2))
-        if fp[P_NMNI] > 0.5:
-            nmni_step(n, buf, nmni_params(fp), gx, gy, gz, dt, held, ax, ay, az, True)
+        if p.nmni != 0:
+            nmni_step(n, buf, p, gx, gy, gz, dt, held, ax, ay, az, True)
         return OK
     still = False
-    if fp[P_NMNI] > 0.5:
-        still = nmni_step(n, buf, nmni_params(fp), gx, gy, gz, dt, held, ax * na, ay * na, az * na, use_acc)
+    if p.nmni != 0:
+        still = nmni_step(n, buf, p, gx, gy, gz, dt, held, ax * na, ay * na, az * na, use_acc)
         gx = n.g[0]
         gy = n.g[1]
         gz = n.g[2]
@@ -1620,13 +1479,13 @@ def step_named(s, n, buf, fp, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_mag,
         ay *= na
         az *= na
     use_mag = use_mag and use_acc
-    if fp[P_IMPROVED] > 0.5:
-        if fp[P_ACC_TAU] > 0.0 and algo <= A_MAHONY:
+    if p.improved != 0:
+        if p.acc_lowpass_tau > 0.0 and algo <= A_MAHONY:
             # the low-pass averages the raw specific force (linear accelerations average out), not directions
             _improved(
                 s,
                 n,
-                fp,
+                p,
                 still,
                 algo,
                 gx,
@@ -1644,19 +1503,19 @@ def step_named(s, n, buf, fp, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_mag,
             )
             return OK if use_acc else GYRO_ONLY
     if algo == A_MADGWICK:
-        _madgwick(s.q, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc, use_mag, madgwick_params(fp), dt)
+        _madgwick(s.q, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc, use_mag, p, dt)
     elif algo == A_MAHONY:
-        _mahony(s.q, s.e_int, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc, use_mag, mahony_params(fp), dt)
+        _mahony(s.q, s.e_int, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc, use_mag, p, dt)
     elif algo == A_COMPLEMENTARY:
-        if fp[P_TILT] > 0.5:
-            _complementary(s, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc, use_mag, complementary_params(fp), dt)
+        if p.tilt_form == TILT_EULER:
+            _complementary(s, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc, use_mag, p, dt)
         else:
-            _complementary_q(s, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc, use_mag, complementary_params(fp), dt)
+            _complementary_q(s, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc, use_mag, p, dt)
     else:
-        if fp[P_TILT] > 0.5:
-            _kalman(s, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc, use_mag, kalman_params(fp), dt)
+        if p.tilt_form == TILT_EULER:
+            _kalman(s, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc, use_mag, p, dt)
         else:
-            _kalman_q(s, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc, use_mag, kalman_params(fp), dt)
+            _kalman_q(s, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc, use_mag, p, dt)
     if use_acc:
         return OK
     return GYRO_ONLY
@@ -1669,6 +1528,7 @@ def run_batch(st, nm, buf, fp, algo, gyr, acc, mag, use_mag, dt, out, status):
     built once here and the loop runs :func:`step_named` on them."""
     s = filter_state(st)
     nv = nmni_state(nm)
+    pr = filter_params(fp)
     q = s.q
     n = gyr.shape[0]
     const_dt = dt.shape[0] == 1
@@ -1679,7 +1539,7 @@ def run_batch(st, nm, buf, fp, algo, gyr, acc, mag, use_mag, dt, out, status):
                 s,
                 nv,
                 buf,
-                fp,
+                pr,
                 algo,
                 gyr[i, 0],
                 gyr[i, 1],
@@ -1698,7 +1558,7 @@ def run_batch(st, nm, buf, fp, algo, gyr, acc, mag, use_mag, dt, out, status):
                 s,
                 nv,
                 buf,
-                fp,
+                pr,
                 algo,
                 gyr[i, 0],
                 gyr[i, 1],
@@ -1738,4 +1598,4 @@ def rotate_frame(fq, out):
 
 
 # numba keys this module's cache on this file only: recompile when the compiled helpers it uses change
-purge_if_changed(run_batch, [HIK.__file__, MDK.__file__])
+purge_if_changed(run_batch, [HIK.__file__, MDK.__file__, PARAMS_MODULE.__file__, SLOT_RECORDS_MODULE.__file__])

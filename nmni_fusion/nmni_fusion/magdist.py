@@ -25,14 +25,13 @@ Differences from VQF (kept only where BROAD cross-validation showed they help, s
 * the current norm/dip are low-passed by a first-order filter (``current_tau``; VQF: 2nd-order Butterworth).
 
 State block (``st[o:o+MD_SIZE]``, the ``MD_*`` offsets): read as a record by :func:`mag_state`
-(:data:`MAG_STATE`, e.g. ``md.ref_norm``).  Parameter block (``fp[p:p+MDP_SIZE]``, the ``MDP_*``
-offsets): decoded by :func:`mag_params` into :class:`MagDistP` (e.g. ``mp.norm_th``).
+(:data:`MAG_STATE`, e.g. ``md.ref_norm``).  Parameters: the kernels' record ``kernels.FILTER_PARAMS``
+under ImprovedParams' names (``mp.mag_norm_th``, ``mp.mag_dip_th_rad`` ...).
 """
 
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
 
 from numba import njit
 
@@ -52,21 +51,6 @@ MD_COUNT = 9  # number of disturbed samples (for diagnostics)
 MD_LP_NORM = 10  # low-passed norm / dip of the current field
 MD_LP_DIP = 11
 MD_SIZE = 12
-
-# parameter offsets
-MDP_ON = 0
-MDP_NORM_TH = 1
-MDP_DIP_TH = 2  # rad
-MDP_MIN_UNDIST = 3
-MDP_NEW_TIME = 4
-MDP_MAX_REJECT = 5
-MDP_FACTOR = 6
-MDP_REF_TAU = 7
-MDP_RECOVER_TAU = 8
-MDP_RECOVER_TIME = 9
-MDP_CURRENT_TAU = 10  # low-pass time constant of the current norm/dip (s)
-MDP_NEW_MIN_GYR = 11  # rad/s: minimum rotation rate for the new-field timer
-MDP_SIZE = 12
 
 
 #: The state block as a record (:func:`mag_state`): every field a scalar (``md.ref_norm``, ``md.dist``, ...).
@@ -89,23 +73,6 @@ MAG_STATE = slot_record(
 )
 
 
-class MagDistP(NamedTuple):
-    """Detector parameters (VQF's names in brackets)."""
-
-    on: bool  # detection and rejection enabled
-    norm_th: float  # relative norm threshold [magNormTh]
-    dip_th: float  # dip threshold, rad [magDipTh]
-    min_undist: float  # s [magMinUndisturbedTime]
-    new_time: float  # s [magNewTime]
-    max_reject: float  # s [magMaxRejectionTime]
-    factor: float  # [magRejectionFactor]
-    ref_tau: float  # s [magRefTau]
-    recover_tau: float  # s: heading-correction time constant after a disturbance (0 = off)
-    recover_time: float  # s: how long the fast recovery runs
-    current_tau: float  # s: low-pass time constant of the current norm/dip
-    new_min_gyr: float  # rad/s: minimum rotation rate for the new-field timer
-
-
 @njit(cache=True, inline="always")
 def mag_state(b):
     """The state block ``b`` (length MD_SIZE) as a :data:`MAG_STATE` record (a view: writes go to ``b``)."""
@@ -118,37 +85,18 @@ def mag_views(b):
 
 
 @njit(cache=True, inline="always")
-def mag_params(fp, p):
-    """Decode the parameter block ``fp[p:p+MDP_SIZE]`` into :class:`MagDistP`."""
-    return MagDistP(
-        fp[p + MDP_ON] > 0.5,
-        fp[p + MDP_NORM_TH],
-        fp[p + MDP_DIP_TH],
-        fp[p + MDP_MIN_UNDIST],
-        fp[p + MDP_NEW_TIME],
-        fp[p + MDP_MAX_REJECT],
-        fp[p + MDP_FACTOR],
-        fp[p + MDP_REF_TAU],
-        fp[p + MDP_RECOVER_TAU],
-        fp[p + MDP_RECOVER_TIME],
-        fp[p + MDP_CURRENT_TAU],
-        fp[p + MDP_NEW_MIN_GYR],
-    )
-
-
-@njit(cache=True, inline="always")
 def mag_gate(md, mp, gyr_norm, norm, dip, kmag, dt):
     """Update the detector state ``md`` (:data:`MAG_STATE` record) with one world-frame field sample (``norm`` in
-    the sensor's unit, ``dip`` rad) under the parameters ``mp`` (:class:`MagDistP`); return the
+    the sensor's unit, ``dip`` rad) under the parameters ``mp`` (the ``kernels.FILTER_PARAMS`` record); return the
     heading-correction gain (1/s) to use for this sample (``kmag`` when undisturbed)."""
-    if not mp.on:
+    if not (mp.mag_dist_rejection != 0):
         return kmag
     if not (norm > 0.0) or not math.isfinite(norm):
         return kmag
-    nth = mp.norm_th
-    dth = mp.dip_th
-    kref = dt / (mp.ref_tau + dt) if mp.ref_tau > 0.0 else 1.0
-    ct = mp.current_tau
+    nth = mp.mag_norm_th
+    dth = mp.mag_dip_th_rad
+    kref = dt / (mp.mag_ref_tau + dt) if mp.mag_ref_tau > 0.0 else 1.0
+    ct = mp.mag_current_tau
     if md.lp_norm == 0.0 or ct <= 0.0:
         md.lp_norm = norm
         md.lp_dip = dip
@@ -158,21 +106,21 @@ def mag_gate(md, mp, gyr_norm, norm, dip, kmag, dt):
         md.lp_dip += kc * (dip - md.lp_dip)
     norm = md.lp_norm
     dip = md.lp_dip
-    moving = gyr_norm >= mp.new_min_gyr
+    moving = gyr_norm >= mp.mag_new_min_gyr_rad
     if md.ref_norm == 0.0:
         # first sample: it is the reference (and the filter's initial heading came from it)
         md.ref_norm = norm
         md.ref_dip = dip
         md.cand_norm = norm
         md.cand_dip = dip
-        md.undist_t = mp.min_undist
+        md.undist_t = mp.mag_min_undisturbed_time
         md.dist = 0.0
         return kmag
     was = md.dist > 0.5
     rn = md.ref_norm
     if abs(norm - rn) < nth * rn and abs(dip - md.ref_dip) < dth:
         md.undist_t += dt
-        if md.undist_t >= mp.min_undist:
+        if md.undist_t >= mp.mag_min_undisturbed_time:
             md.dist = 0.0
             md.ref_norm += kref * (norm - rn)
             md.ref_dip += kref * (dip - md.ref_dip)
@@ -185,20 +133,20 @@ def mag_gate(md, mp, gyr_norm, norm, dip, kmag, dt):
             md.cand_t += dt
         md.cand_norm += kref * (norm - cn)
         md.cand_dip += kref * (dip - md.cand_dip)
-        if md.dist > 0.5 and md.cand_t >= mp.new_time:
+        if md.dist > 0.5 and md.cand_t >= mp.mag_new_time:
             md.ref_norm = md.cand_norm
             md.ref_dip = md.cand_dip
             md.dist = 0.0
-            md.undist_t = mp.min_undist
+            md.undist_t = mp.mag_min_undisturbed_time
     else:
         md.cand_t = 0.0
         md.cand_norm = norm
         md.cand_dip = dip
     k = kmag
-    fac = mp.factor
+    fac = mp.mag_rejection_factor
     if md.dist > 0.5:
         md.count += 1.0
-        if md.reject_t <= mp.max_reject:
+        if md.reject_t <= mp.mag_max_rejection_time:
             md.reject_t += dt
             k = 0.0
         else:
@@ -206,10 +154,10 @@ def mag_gate(md, mp, gyr_norm, norm, dip, kmag, dt):
     else:
         md.reject_t = max(md.reject_t - fac * dt, 0.0)
         if was:
-            md.recover_t = mp.recover_time
-        if md.recover_t > 0.0 and mp.recover_tau > 0.0:
+            md.recover_t = mp.mag_recover_time
+        if md.recover_t > 0.0 and mp.mag_recover_tau > 0.0:
             md.recover_t -= dt
-            kr = 1.0 / mp.recover_tau
+            kr = 1.0 / mp.mag_recover_tau
             if kr > k:
                 k = kr
     return k

@@ -526,7 +526,7 @@ class FusionNode(Node):
         self.counts["calibrations"] += 1
         c = self.filter.config
         response.success = True
-        if c.nmni_params.startup == K.STARTUP_THESIS:
+        if c.record.nmni_startup == K.STARTUP_THESIS:
             response.message = f"bias calibration restarted: keep the sensor still for {c.n_bias + c.n_window} samples"
         else:
             response.message = (
@@ -556,7 +556,7 @@ class FusionNode(Node):
         npar: NodeParams = self.params.get(NodeParams)
         now = time.monotonic()
         self._save_bias()
-        thesis_start = self.filter.config.nmni_params.startup == K.STARTUP_THESIS
+        thesis_start = self.filter.config.record.nmni_startup == K.STARTUP_THESIS
         kv = {
             "algorithm": npar.algorithm,
             "nmni": npar.nmni,

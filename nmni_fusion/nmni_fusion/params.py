@@ -23,6 +23,7 @@ __all__ = [
     "NodeParams",
     "ALGORITHMS",
     "ALGORITHM_SPECS",
+    "FILTER_SPECS",
     "ParamError",
     "THESIS_STARTUP",
     "THESIS_STARTUP_IMPROVED",
@@ -468,6 +469,17 @@ ALGORITHM_SPECS = {
     "complementary": ComplementaryParams,
     "kalman": KalmanParams,
 }
+
+#: The specs whose parameters make up the kernels' parameter record (``kernels.FILTER_PARAMS``).
+FILTER_SPECS = (
+    MadgwickParams,
+    MahonyParams,
+    ComplementaryParams,
+    KalmanParams,
+    NmniParams,
+    CommonParams,
+    ImprovedParams,
+)
 
 
 @dataclass(frozen=True)

@@ -223,5 +223,7 @@ def test_config_file_matches_spec():
     names = [n for s in all_specs() for n in s.names()]
     assert len(names) == len(set(names))
     assert (
-        NmniParams().nmni_bias_time == 0.84 and NmniParams().nmni_window_time == 0.084 and make_config().fp[0] == 0.40
+        NmniParams().nmni_bias_time == 0.84
+        and NmniParams().nmni_window_time == 0.084
+        and make_config().record.beta == 0.40
     )

@@ -182,7 +182,7 @@ def test_rejection_is_bounded_in_time():
 
 def test_parameters_reach_the_kernel():
     f = OrientationFilter(mag_hard_iron_vert_th=0.2, mag_hard_iron_ok_time=0.7, mag_max_rejection_time=33.0, **KW)
-    p = HIK.hi_params(f.config.fp, K.P_HI)
-    assert p.on and p.vert_th == pytest.approx(0.2) and p.ok_time == pytest.approx(0.7)
-    assert p.max_reject == pytest.approx(33.0)
-    assert not HIK.hi_params(OrientationFilter(mag_hard_iron=False, **KW).config.fp, K.P_HI).on
+    p = K.params_view(f.config.fp)  # the record the kernels read (hardiron reads the same fields)
+    assert p.mag_hard_iron and p.mag_hard_iron_vert_th == pytest.approx(0.2)
+    assert p.mag_hard_iron_ok_time == pytest.approx(0.7) and p.mag_max_rejection_time == pytest.approx(33.0)
+    assert not K.params_view(OrientationFilter(mag_hard_iron=False, **KW).config.fp).mag_hard_iron

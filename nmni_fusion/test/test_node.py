@@ -123,12 +123,12 @@ def test_fusion_node_end_to_end():
 
         # parameters: gains at run time via the post-set callback, ranges and read-only enforced
         assert node.set_parameters([Parameter("beta", value=0.1)])[0].successful
-        assert node.filter.config.fp[0] == 0.1
+        assert node.filter.config.record.beta == 0.1
         r = node.set_parameters([Parameter("beta", value=-1.0)])[0]
         assert not r.successful and "beta" in r.reason
         assert not node.set_parameters([Parameter("algorithm", value="mahony")])[0].successful
         assert node.set_parameters([Parameter("nmni_ars", value=0.0175)])[0].successful
-        assert math.isclose(node.filter.config.fp[6], math.radians(0.0175))
+        assert math.isclose(node.filter.config.record.nmni_ars_rad, math.radians(0.0175))
 
         # Trigger restarts the bias calibration
         cli = feeder.create_client(Trigger, "/nmni_madgwick/restart_bias_calibration")

@@ -26,8 +26,11 @@ import numpy as np
 from numba import njit
 
 from imu_driver.common.plausibility import Plausibility
+from imu_driver.common import slot_records as _slot_records_module
+from imu_driver.common.numba_cache import purge_if_changed
 from imu_driver.common.slot_records import SpecRecord, packed_record, record_buffer, record_view
 
+from . import params as _params_module
 from .params import MonitorParams
 
 __all__ = [
@@ -620,6 +623,10 @@ class Pairs:
     def delta(self) -> np.ndarray:
         """Signed b - a, (n, 2) [rad]."""
         return self.b - self.a
+
+
+# the kernels compile the records derived from the spec: recompile when the spec or the record builder changes
+purge_if_changed(_k_process, [_slot_records_module.__file__, _params_module.__file__])
 
 
 def merge_channels(ta, va, tb, vb):

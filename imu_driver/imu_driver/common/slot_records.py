@@ -76,54 +76,125 @@ def _constant(c: float) -> Callable[[Any], float]:
 
 
 class SpecRecord:
-    """The kernel parameter record of a ``ParamSpec``, derived from the spec (one params struct).
+    """The kernel parameter record of one or more ``ParamSpec`` s, derived from the specs (one params struct).
 
-    Every numeric parameter (int or float, ``read_only`` node options excluded) becomes a field of the same
-    name: ints as int64, floats as float64.  A parameter in seconds (unit ``s``) also appears as int64
-    nanoseconds (``<name without _s>_ns``, rounded), one in degrees (unit ``deg``) also in radians
-    (``<name without _deg>_rad``).  ``constants``: extra float64 fields ``{name: value}`` that are not
-    parameters.  :meth:`pack` fills a buffer from a spec instance, :meth:`view` decodes one."""
+    Every numeric parameter (``read_only`` node options excluded) becomes a field of the same name: ints as int64,
+    floats as float64.  With ``flags=True`` bools are int64 0/1 fields and strings with ``choices`` int64 codes
+    (the index in ``choices``; see :meth:`codes`); other strings are always left out.  A parameter in seconds (unit ``s``) also appears as int64
+    nanoseconds (``<name without _s>_ns``, rounded; ``seconds_ns=False`` leaves them out), one in degrees
+    (unit ``deg`` or ``deg/s``) also in radians (``<name without _deg>_rad``, rad or rad/s).
 
-    def __init__(self, spec, *, constants: dict | None = None, exclude=()):
+    Fields that are not parameters are declared here too, once, by name:
+
+    * ``constants``: ``{name: value}``, the same float64 value in every record;
+    * ``derived``: ``{name: (type, fn)}``, ``fn(v)`` of the parameter values (``v.<parameter>``);
+    * ``extra``: ``{name: type}``, values resolved by the caller, given to :meth:`pack` as keywords.
+
+    :meth:`pack` fills a buffer from spec instances, :meth:`view` decodes one."""
+
+    def __init__(
+        self,
+        spec,
+        *,
+        constants: dict | None = None,
+        exclude=(),
+        derived: dict | None = None,
+        extra: dict | None = None,
+        seconds_ns: bool = True,
+        flags: bool = False,
+    ):
         import math
 
-        self.spec = spec
+        self.specs = tuple(spec) if isinstance(spec, (tuple, list)) else (spec,)
+        self.spec = self.specs[0]
         self.constants = dict(constants or {})
+        self.extra = dict(extra or {})
+        self._codes: dict[str, dict] = {}
         conv: list[tuple[str, str | None, Any, Callable[[Any], Any]]] = []  # (field, spec name, type, convert)
-        for info in spec.infos():
-            if info.read_only or info.name in exclude or info.type not in (int, float):
-                continue
-            if info.type is int:
-                conv.append((info.name, info.name, np.int64, int))
-                continue
-            conv.append((info.name, info.name, np.float64, float))
-            if info.unit == "s":
-                base = info.name[:-2] if info.name.endswith("_s") else info.name
-                conv.append((base + "_ns", info.name, np.int64, lambda v: int(round(v * 1e9))))
-            elif info.unit == "deg":
-                base = info.name[:-4] if info.name.endswith("_deg") else info.name
-                conv.append((base + "_rad", info.name, np.float64, math.radians))
+        for sp in self.specs:
+            for info in sp.infos():
+                if info.read_only or info.name in exclude:
+                    continue
+                if info.type is bool and flags:
+                    conv.append((info.name, info.name, np.int64, lambda v: 1 if v else 0))
+                    continue
+                if info.type is str:
+                    if info.choices and flags:
+                        codes = {c: i for i, c in enumerate(info.choices)}
+                        self._codes[info.name] = codes
+                        conv.append((info.name, info.name, np.int64, codes.__getitem__))
+                    continue
+                if info.type not in (int, float):
+                    continue
+                if info.type is int:
+                    conv.append((info.name, info.name, np.int64, int))
+                    continue
+                conv.append((info.name, info.name, np.float64, float))
+                if info.unit == "s" and seconds_ns:
+                    base = info.name[:-2] if info.name.endswith("_s") else info.name
+                    conv.append((base + "_ns", info.name, np.int64, lambda v: int(round(v * 1e9))))
+                elif info.unit in ("deg", "deg/s"):
+                    base = info.name[:-4] if info.name.endswith("_deg") else info.name
+                    conv.append((base + "_rad", info.name, np.float64, math.radians))
         for name, value in self.constants.items():
             conv.append((name, None, np.float64, _constant(float(value))))
-        names = [c[0] for c in conv]
+        self._derived = [(name, typ, fn) for name, (typ, fn) in (derived or {}).items()]
+        names = [c[0] for c in conv] + [d[0] for d in self._derived] + list(self.extra)
         if len(set(names)) != len(names):
             dup = sorted({n for n in names if names.count(n) > 1})
-            raise ValueError(f"{spec.__name__}: duplicate record fields {dup}")
+            raise ValueError(f"{'/'.join(s.__name__ for s in self.specs)}: duplicate record fields {dup}")
         self._conv = conv
-        self.dtype = packed_record([(c[0], c[2]) for c in conv])
+        self.dtype = packed_record(
+            [(c[0], c[2]) for c in conv] + [(d[0], d[1]) for d in self._derived] + list(self.extra.items())
+        )
 
     @property
     def names(self) -> list[str]:
-        return [c[0] for c in self._conv]
+        return [c[0] for c in self._conv] + [d[0] for d in self._derived] + list(self.extra)
 
-    def pack(self, params, out: np.ndarray | None = None) -> np.ndarray:
-        """The record of ``params`` (an instance of the spec) in a flat int64 buffer (``out`` reused)."""
-        if not isinstance(params, self.spec):
-            raise TypeError(f"expected {self.spec.__name__}, got {type(params).__name__}")
+    def codes(self, name: str) -> dict:
+        """``{choice: code}`` of a string parameter with choices (the value its field holds)."""
+        return dict(self._codes[name])
+
+    def offset(self, name: str) -> int:
+        """Byte offset of a field in the record."""
+        fields = self.dtype.fields
+        assert fields is not None
+        return int(fields[name][1])
+
+    def pack(self, params, out: np.ndarray | None = None, **extra) -> np.ndarray:
+        """The record of ``params`` (an instance of the spec, or a sequence with one instance per spec, missing
+        specs at their defaults) in a flat int64 buffer (``out`` reused); ``extra``: the caller-resolved fields."""
+        given = list(params) if isinstance(params, (tuple, list)) else [params]
+        by_spec = {}
+        for inst in given:
+            sp = next((s for s in self.specs if isinstance(inst, s)), None)
+            if sp is None:
+                names = "/".join(s.__name__ for s in self.specs)
+                raise TypeError(f"expected {names}, got {type(inst).__name__}")
+            by_spec[sp] = inst
+        insts = [by_spec.get(s) or s() for s in self.specs]
+        missing = sorted(set(self.extra) - set(extra))
+        unknown = sorted(set(extra) - set(self.extra))
+        if missing or unknown:
+            raise TypeError(f"record extras: missing {missing}, unknown {unknown}")
+
+        class _Values:
+            def __getattr__(self, name):
+                for inst in insts:
+                    if hasattr(inst, name):
+                        return getattr(inst, name)
+                raise AttributeError(name)
+
+        values = _Values()
         buf = record_buffer(self.dtype) if out is None else out
         r = buf.view(self.dtype)[0]
         for name, src, _, fn in self._conv:
-            r[name] = fn(getattr(params, src) if src is not None else None)
+            r[name] = fn(getattr(values, src) if src is not None else None)
+        for name, _, fn in self._derived:
+            r[name] = fn(values)
+        for name, value in extra.items():
+            r[name] = value
         return buf
 
     def view(self, buf: np.ndarray):
