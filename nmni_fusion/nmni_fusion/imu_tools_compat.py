@@ -2,7 +2,8 @@
 
 Source of every name and default: CCNYRoboticsLab/imu_tools, branch ``rolling`` (Jazzy),
 ``imu_filter_madgwick/src/imu_filter_ros.cpp``, ``imu_filter_madgwick/config/imu_filter.yaml``,
-``imu_complementary_filter/src/complementary_filter_ros.cpp``.  Names that equal ours need no alias
+``imu_complementary_filter/src/complementary_filter_ros.cpp``,
+``imu_complementary_filter/launch/complementary_filter.launch.py``.  Names that equal ours need no alias
 (``use_mag``, ``publish_tf``, ``reverse_tf``, ``constant_dt``, ``orientation_stddev``, ``world_frame`` (lowercase
 accepted), ``mag_bias_x/y/z``, ``yaw_offset``, ``declination``, ``remove_gravity_vector``, ``stateless``,
 ``publish_debug_topics``).
@@ -10,10 +11,12 @@ The others are :class:`~imu_driver.common.params.Alias` es of ours (set at start
 its parameter are one value under two names: setting either changes both, and both always read the same
 (``gain`` and ``beta``, ``fixed_frame`` and ``world_frame_id``, ``gain_acc`` and 1 − ``alpha``).
 
-The drop-in ``imu-filter-madgwick`` declares exactly imu_filter_madgwick's parameter set
-(:data:`IMU_FILTER_MADGWICK_NAMES`, + ROS' ``use_sim_time`` and ``qos_overrides``) under imu_tools' names; the
-suite's other parameters are there as ``nmni.<name>`` (``nmni.algorithm``, ``nmni.nmni``, ``nmni.beta`` = ``gain``,
-...).  The full node ``nmni-fusion`` declares ours unprefixed, plus the aliases.
+Each drop-in executable declares exactly its imu_tools node's parameter set (+ ROS' ``use_sim_time`` and
+``qos_overrides``) under imu_tools' names: ``imu-filter-madgwick`` :data:`IMU_FILTER_MADGWICK_NAMES`,
+``imu-complementary-filter`` :data:`IMU_COMPLEMENTARY_FILTER_NAMES`.  The suite's other parameters are there as
+``nmni.<name>`` (:data:`EXTRAS_PREFIX`; ``nmni.algorithm``, ``nmni.nmni``, ``nmni.beta`` = ``gain``,
+``nmni.alpha`` = 1 − ``gain_acc``, ...), named by :func:`dropin_namer`.  The full node ``nmni-fusion`` declares
+ours unprefixed, plus every alias (:data:`ALL_ALIASES`).
 
 | imu_tools | ours | notes |
 |---|---|---|
@@ -22,6 +25,7 @@ suite's other parameters are there as ``nmni.<name>`` (``nmni.algorithm``, ``nmn
 | `fixed_frame` | `world_frame_id` | TF parent frame |
 | `gain_acc` (complementary) | `alpha` = 1 − `gain_acc` | per-sample weight of the accelerometer angle |
 | `gain_mag`, `bias_alpha`, `do_bias_estimation`, `do_adaptive_gain` (complementary) | - | accepted with a warning when they ask for something the per-axis complementary filter does not do |
+| `use_magnetic_field_msg` (imu_filter_madgwick in ROS 1) | - | ``nmni-fusion`` only: true accepted, false refused with a warning |
 
 :data:`MADGWICK_DEFAULTS` / :data:`COMPLEMENTARY_DEFAULTS` are imu_tools' own defaults for ours (plain filter,
 no NMNI, ``use_mag``/``publish_tf`` as imu_tools); the executables ``imu-filter-madgwick`` and
@@ -30,18 +34,24 @@ no NMNI, ``use_mag``/``publish_tf`` as imu_tools); the executables ``imu-filter-
 
 from __future__ import annotations
 
+from typing import Callable, Iterable
+
 from imu_driver.common.params import Alias
 
 __all__ = [
     "MADGWICK_ALIASES",
     "COMPLEMENTARY_ALIASES",
+    "COMPLEMENTARY_DROPIN_ALIASES",
     "ALL_ALIASES",
     "MADGWICK_DEFAULTS",
     "COMPLEMENTARY_DEFAULTS",
     "mapping_table",
     "IMU_FILTER_MADGWICK_NAMES",
+    "IMU_COMPLEMENTARY_FILTER_NAMES",
     "EXTRAS_PREFIX",
+    "dropin_namer",
     "dropin_ros_name",
+    "complementary_ros_name",
 ]
 
 
@@ -69,6 +79,16 @@ def _zeta_note(v):
     )
 
 
+def _fixed_frame_alias() -> Alias:
+    return Alias(
+        "fixed_frame",
+        "odom",
+        "imu_tools name: world_frame_id (TF parent)",
+        lambda v: {"world_frame_id": str(v)},
+        inverse=lambda p: str(p["world_frame_id"]),
+    )
+
+
 def _madgwick_aliases() -> list[Alias]:
     return [
         Alias(
@@ -81,17 +101,17 @@ def _madgwick_aliases() -> list[Alias]:
         Alias(
             "zeta", 0.0, "imu_tools gyro drift gain (0 only; see the README)", lambda v: (_float(v), {})[1], _zeta_note
         ),
-        Alias(
-            "fixed_frame",
-            "odom",
-            "imu_tools name: world_frame_id (TF parent)",
-            lambda v: {"world_frame_id": str(v)},
-            inverse=lambda p: str(p["world_frame_id"]),
-        ),
+        _fixed_frame_alias(),
+    ]
+
+
+def _ros1_aliases() -> list[Alias]:
+    """imu_filter_madgwick's ROS 1 option, not a parameter of its ROS 2 node: accepted by ``nmni-fusion`` only."""
+    return [
         Alias(
             "use_magnetic_field_msg",
             True,
-            "imu_tools: the magnetometer input is sensor_msgs/MagneticField (true only)",
+            "imu_tools (ROS 1): the magnetometer input is sensor_msgs/MagneticField (true only)",
             lambda v: (_bool(v), {})[1],
             lambda v: (
                 None
@@ -110,13 +130,24 @@ def _complementary_aliases() -> list[Alias]:
             raise ValueError(f"gain_acc must be in [0, 1], got {g}")
         return {"alpha": 1.0 - g}
 
+    def gain_acc_of(p) -> float:
+        """1 − alpha as the shortest decimal whose 1 − gain_acc is alpha again (alpha 0.99 reads gain_acc 0.01,
+        not 0.010000000000000009), so the name set and the name read agree digit for digit."""
+        alpha = float(p["alpha"])
+        g = 1.0 - alpha
+        for digits in range(1, 18):
+            short = float(f"{g:.{digits}g}")
+            if 1.0 - short == alpha:
+                return short
+        return g
+
     return [
         Alias(
             "gain_acc",
             0.01,
             "imu_complementary_filter name: alpha = 1 - gain_acc",
             gain_acc,
-            inverse=lambda p: 1.0 - float(p["alpha"]),
+            inverse=gain_acc_of,
         ),
         Alias(
             "gain_mag",
@@ -143,10 +174,14 @@ def _complementary_aliases() -> list[Alias]:
     ]
 
 
+#: the aliases the drop-in imu-filter-madgwick declares (gain, zeta, fixed_frame)
 MADGWICK_ALIASES = _madgwick_aliases()
+#: imu_complementary_filter's own names (gain_acc, gain_mag, bias_alpha, do_bias_estimation, do_adaptive_gain)
 COMPLEMENTARY_ALIASES = _complementary_aliases()
-# fixed_frame etc. are common to both; the complementary list adds its own names
-ALL_ALIASES = MADGWICK_ALIASES + COMPLEMENTARY_ALIASES
+#: the aliases the drop-in imu-complementary-filter declares: fixed_frame (as imu_filter_madgwick) + its own
+COMPLEMENTARY_DROPIN_ALIASES = [_fixed_frame_alias()] + COMPLEMENTARY_ALIASES
+#: every alias, each name once: the full node nmni-fusion accepts them all
+ALL_ALIASES = MADGWICK_ALIASES + _ros1_aliases() + COMPLEMENTARY_ALIASES
 
 #: imu_filter_madgwick's defaults (imu_filter_ros.cpp) in our names: the executable imu-filter-madgwick
 MADGWICK_DEFAULTS = dict(
@@ -183,7 +218,6 @@ IMU_FILTER_MADGWICK_NAMES = (
     "mag_bias_z",
     "world_frame",
     "use_mag",
-    "use_magnetic_field_msg",
     "fixed_frame",
     "publish_tf",
     "reverse_tf",
@@ -195,13 +229,41 @@ IMU_FILTER_MADGWICK_NAMES = (
     "yaw_offset",
     "declination",
 )
-#: prefix of the suite's own parameters on the imu_tools drop-in (``nmni.beta`` = ``gain``, ``nmni.algorithm``, ...)
+#: imu_complementary_filter's parameter set (complementary_filter_ros.cpp, initializeParams): the names the drop-in
+#: ``imu-complementary-filter`` shows; every other parameter of the suite is declared there as ``nmni.<name>``
+IMU_COMPLEMENTARY_FILTER_NAMES = (
+    "fixed_frame",
+    "use_mag",
+    "publish_tf",
+    "reverse_tf",
+    "constant_dt",
+    "publish_debug_topics",
+    "gain_acc",
+    "gain_mag",
+    "do_bias_estimation",
+    "bias_alpha",
+    "do_adaptive_gain",
+    "orientation_stddev",
+)
+#: prefix of the suite's own parameters on an imu_tools drop-in (``nmni.beta`` = ``gain``, ``nmni.algorithm``, ...)
 EXTRAS_PREFIX = "nmni."
 
 
-def dropin_ros_name(name: str) -> str:
-    """Our parameter ``name`` as the imu_filter_madgwick drop-in declares it."""
-    return name if name in IMU_FILTER_MADGWICK_NAMES else EXTRAS_PREFIX + name
+def dropin_namer(names: Iterable[str]) -> Callable[[str], str]:
+    """``ros_name(name)`` for a drop-in that declares exactly ``names`` (an imu_tools node's parameter set): our
+    parameter ``name`` keeps its name if it is one of ``names``, else it is ``nmni.<name>``."""
+    plain = frozenset(names)
+
+    def ros_name(name: str) -> str:
+        return name if name in plain else EXTRAS_PREFIX + name
+
+    return ros_name
+
+
+#: our parameter ``name`` as the imu_filter_madgwick drop-in declares it
+dropin_ros_name = dropin_namer(IMU_FILTER_MADGWICK_NAMES)
+#: our parameter ``name`` as the imu_complementary_filter drop-in declares it
+complementary_ros_name = dropin_namer(IMU_COMPLEMENTARY_FILTER_NAMES)
 
 
 def mapping_table() -> str:

@@ -45,7 +45,15 @@ from imu_driver.common.ros_node import DiagnosticsPublisher, SpecParameters, har
 from . import kernels as K
 from .bias_store import BiasStoreError, load_bias, save_bias
 from .core import OrientationFilter, make_config, tf_rotation
-from .imu_tools_compat import ALL_ALIASES, COMPLEMENTARY_DEFAULTS, MADGWICK_ALIASES, MADGWICK_DEFAULTS, dropin_ros_name
+from .imu_tools_compat import (
+    ALL_ALIASES,
+    COMPLEMENTARY_DEFAULTS,
+    COMPLEMENTARY_DROPIN_ALIASES,
+    MADGWICK_ALIASES,
+    MADGWICK_DEFAULTS,
+    complementary_ros_name,
+    dropin_ros_name,
+)
 from .params import (
     ALGORITHM_SPECS,
     CommonParams,
@@ -678,9 +686,13 @@ class ImuFilterMadgwickNode(FusionNode):
 
 
 class ImuComplementaryFilterNode(FusionNode):
-    """imu_complementary_filter's names and defaults on our complementary filter."""
+    """Drop-in for imu_complementary_filter's node: our FusionNode with imu_tools' defaults (per-axis
+    complementary filter, 6D, no TF) and exactly its parameter set under its names (gain_acc, fixed_frame,
+    do_bias_estimation, ...); the suite's other parameters as nmni.<name> (nmni_fusion.imu_tools_compat)."""
 
     DEFAULTS = COMPLEMENTARY_DEFAULTS
+    ALIASES = COMPLEMENTARY_DROPIN_ALIASES
+    ROS_NAME = staticmethod(complementary_ros_name)
 
     def __init__(self, node_name: str = "complementary_filter_gain_node", **kwargs):
         super().__init__(node_name, **kwargs)

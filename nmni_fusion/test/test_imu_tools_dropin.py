@@ -201,3 +201,144 @@ def test_complementary_filter_launch_parameters():
             assert st.level == b"\x01" and "do_adaptive_gain" in st.message  # WARN: not reproduced, said so
         finally:
             node.destroy_node()
+
+
+# imu_tools' own parameter sets with their defaults, transcribed from CCNYRoboticsLab/imu_tools branch rolling
+# (c8a27cd): imu_filter_madgwick/src/imu_filter_ros.cpp (declare_parameter / add_parameter) and
+# imu_complementary_filter/src/complementary_filter_ros.cpp (ComplementaryFilterROS::initializeParams)
+IMU_TOOLS_PARAMETERS = {
+    "imu_filter_madgwick": {
+        "stateless": False,
+        "use_mag": True,
+        "publish_tf": True,
+        "reverse_tf": False,
+        "fixed_frame": "odom",
+        "constant_dt": 0.0,
+        "remove_gravity_vector": False,
+        "publish_debug_topics": False,
+        "yaw_offset": 0.0,
+        "declination": 0.0,
+        "world_frame": "enu",
+        "gain": 0.1,
+        "zeta": 0.0,
+        "mag_bias_x": 0.0,
+        "mag_bias_y": 0.0,
+        "mag_bias_z": 0.0,
+        "orientation_stddev": 0.0,
+    },
+    "imu_complementary_filter": {
+        "fixed_frame": "odom",
+        "use_mag": False,
+        "publish_tf": False,
+        "reverse_tf": False,
+        "constant_dt": 0.0,
+        "publish_debug_topics": False,
+        "gain_acc": 0.01,
+        "gain_mag": 0.01,
+        "do_bias_estimation": True,
+        "bias_alpha": 0.01,
+        "do_adaptive_gain": True,
+        "orientation_stddev": 0.0,
+    },
+}
+#: what every rclpy node declares besides its own parameters (Jazzy)
+ROS_OWN = {"use_sim_time", "start_type_description_service"}
+DROPINS = {"imu_filter_madgwick": ImuFilterMadgwickNode, "imu_complementary_filter": ImuComplementaryFilterNode}
+
+
+@pytest.mark.parametrize("package", sorted(DROPINS))
+def test_dropin_declares_exactly_the_imu_tools_parameter_set(package):
+    from nmni_fusion import imu_tools_compat as C
+    from nmni_fusion.node import all_specs
+
+    expected = IMU_TOOLS_PARAMETERS[package]
+    names = {"imu_filter_madgwick": C.IMU_FILTER_MADGWICK_NAMES, "imu_complementary_filter": C.IMU_COMPLEMENTARY_FILTER_NAMES}
+    assert sorted(names[package]) == sorted(expected)  # the module's list is imu_tools' list
+    with ros_context() as ctx:
+        node = DROPINS[package](context=ctx)
+        try:
+            declared = {n: p.value for n, p in node._parameters.items()}
+            unprefixed = {n for n in declared if not n.startswith(C.EXTRAS_PREFIX) and not n.startswith("qos_overrides.")}
+            assert unprefixed == set(expected) | ROS_OWN, (unprefixed ^ (set(expected) | ROS_OWN))
+            for name, default in expected.items():  # imu_tools' default, of imu_tools' type
+                v = declared[name]
+                assert type(v) is type(default), (name, v, default)
+                assert v == pytest.approx(default, abs=1e-12) if isinstance(default, float) else v == default, name
+            # every other parameter of the suite is there, under nmni.<name>, and nothing else is
+            ours = {n for s in all_specs() for n in s.names()}
+            extras = {n[len(C.EXTRAS_PREFIX) :] for n in declared if n.startswith(C.EXTRAS_PREFIX)}
+            assert extras == ours - set(expected)
+            assert node.params.unknown == [] and node.params.notes == {}
+        finally:
+            node.destroy_node()
+
+
+def _param_service(ex, client_node, node_name):
+    """set(name, value) / get(*names) through the node's parameter services, as ``ros2 param set/get`` do."""
+    from rcl_interfaces.srv import GetParameters, SetParameters
+    from rclpy.parameter import parameter_value_to_python
+
+    from imu_driver.common.ros_testing import spin_until
+
+    set_cli = client_node.create_client(SetParameters, f"/{node_name}/set_parameters")
+    get_cli = client_node.create_client(GetParameters, f"/{node_name}/get_parameters")
+    assert spin_until(ex, lambda: set_cli.service_is_ready() and get_cli.service_is_ready(), 10.0)
+
+    def call(cli, req):
+        fut = cli.call_async(req)
+        assert spin_until(ex, fut.done, 10.0), "no answer from the parameter service"
+        return fut.result()
+
+    def set_(name, value):
+        (r,) = call(set_cli, SetParameters.Request(parameters=[Parameter(name, value=value).to_parameter_msg()])).results
+        return r
+
+    def get(*names):
+        return [parameter_value_to_python(v) for v in call(get_cli, GetParameters.Request(names=list(names))).values]
+
+    return set_, get
+
+
+def test_complementary_dropin_alias_set_through_the_parameter_service_reads_back_on_both_names():
+    from rclpy.executors import SingleThreadedExecutor
+
+    with ros_context() as ctx:
+        node = ImuComplementaryFilterNode(
+            "complementary_filter_gain_node",
+            context=ctx,
+            parameter_overrides=[Parameter("alpha", value=0.5), Parameter("gain", value=0.2)],  # not its names
+        )
+        cli = rclpy.create_node("param_cli", context=ctx)
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(node)
+        ex.add_node(cli)
+        try:
+            # start-up: the suite's and imu_filter_madgwick's names are unknown here, ignored with a warning
+            assert node.params.unknown == ["alpha", "gain"]
+            assert not node.has_parameter("alpha") and not node.has_parameter("gain")
+            set_, get = _param_service(ex, cli, "complementary_filter_gain_node")
+            g, a = get("gain_acc", "nmni.alpha")
+            assert g == pytest.approx(0.01, abs=1e-12) and a == pytest.approx(0.99, abs=1e-12)
+            r = set_("gain_acc", 0.05)
+            assert r.successful, r.reason
+            g, a = get("gain_acc", "nmni.alpha")
+            assert g == pytest.approx(0.05, abs=1e-12) and a == pytest.approx(0.95, abs=1e-12)
+            assert node.filter.config.values()["alpha"] == pytest.approx(0.95, abs=1e-12)  # the filter uses it
+            r = set_("nmni.alpha", 0.8)  # the other name: the alias follows
+            assert r.successful, r.reason
+            g, a = get("gain_acc", "nmni.alpha")
+            assert g == pytest.approx(0.2, abs=1e-12) and a == pytest.approx(0.8, abs=1e-12)
+            # a refused value changes neither name
+            r = set_("gain_acc", 1.5)
+            assert not r.successful and "gain_acc" in r.reason
+            assert get("gain_acc", "nmni.alpha") == [g, a]
+            # a name that is not this node's is refused, and creates nothing
+            for name in ("alpha", "gain", "nmni.gain_acc"):
+                r = set_(name, 0.3)
+                assert not r.successful, name
+                assert not node.has_parameter(name)
+            assert node.filter.config.values()["alpha"] == pytest.approx(0.8, abs=1e-12)
+        finally:
+            ex.remove_node(cli)
+            cli.destroy_node()
+            node.destroy_node()
