@@ -28,7 +28,6 @@ def _record(tmp_path, stamp_source=None, n=60):
     params = [
         Parameter("output", value=str(out)),
         Parameter("topics", value="imu/data_raw,imu/mag"),
-        Parameter("publish_time", value="middleware"),  # this test spins a SingleThreadedExecutor (MessageInfo)
     ]
     if stamp_source:
         params.append(Parameter("stamp_source", value=stamp_source))
@@ -104,3 +103,75 @@ def test_stamp_source_header_makes_log_time_the_header_stamp(tmp_path):
     a = read_arrays(out)
     for topic in ("imu/data_raw", "imu/mag"):
         np.testing.assert_array_equal(a[topic]["log_t_ns"], a[topic]["t_ns"])
+
+
+ROOT = __import__("pathlib").Path(__file__).resolve().parents[1]
+PACKAGES = ("imu_driver", "nmni_fusion", "oacp_inclinometer", "redundancy_monitor", "ptu_reference")
+LATENCY_MAX_S = 0.5  # publish -> receive inside one process: milliseconds; far more is a stall or another clock
+RECORDER_ON_SYSTEM_CLOCK = "recorder:\n  ros__parameters:\n    use_sim_time: false\n    auto_sim_time: false\n"
+
+
+def _suite_bringup(tmp_path, overlay: str | None):
+    """Run ``suite-bringup`` (this checkout's code: PYTHONPATH before the installed packages) with the bench, the
+    LSM9DS1 and the recorder, in its own DDS domain; returns the bag, its messages as (topic, log_time,
+    publish_time) decoded by the ``mcap`` reader, the run's wall-clock window (ns) and the CLI's output."""
+    import os
+    import subprocess
+    import sys
+
+    from mcap.reader import make_reader
+
+    out = tmp_path / "bag"
+    configs = [str(ROOT / "ptu_reference" / "config" / "bringup.yaml")]
+    if overlay:
+        (tmp_path / "overlay.yaml").write_text(overlay)
+        configs.append(str(tmp_path / "overlay.yaml"))
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(ROOT / p) for p in PACKAGES] + [env.get("PYTHONPATH", "")])
+    env["ROS_DOMAIN_ID"] = str(201 + os.getpid() % 30)  # not the domain of this test process
+    args = ["--only", "lsm9ds1_sim", "--duration", "3", "--output", str(out), "--quiet"]
+    for c in configs:
+        args += ["--config", c]
+    exe = __import__("pathlib").Path(sys.executable).with_name("suite-bringup")
+    w0 = time.time_ns()
+    r = subprocess.run([str(exe), *args], capture_output=True, text=True, timeout=240, env=env)
+    w1 = time.time_ns()
+    assert r.returncode == 0, r.stderr[-3000:]
+    msgs = []
+    for f in sorted(out.glob("*.mcap")):
+        with open(f, "rb") as fh:
+            for _schema, channel, m in make_reader(fh).iter_messages():
+                msgs.append((channel.topic, m.log_time, m.publish_time))
+    return out, msgs, (w0, w1), r.stdout + r.stderr
+
+
+def test_suite_bringup_records_the_middleware_publish_time(tmp_path):
+    """Inside suite-bringup (rclpy's EventsExecutor) the recorder writes the middleware's publish time: with the
+    recorder on the system clock, log time - publish time is the publish -> receive latency, positive and small,
+    on every message that was sent while the recorder was listening (latched /tf_static: sent before it)."""
+    _, msgs, _, text = _suite_bringup(tmp_path, RECORDER_ON_SYSTEM_CLOCK)
+    assert "without a middleware publish time" not in text  # no fallback to the log time
+    live = [(tp, lt, pt) for tp, lt, pt in msgs if tp != "/tf_static"]
+    topics = {tp for tp, _, _ in live}
+    assert {"/imu/data_raw", "/imu/mag", "/ptu/orientation", "/diagnostics"} <= topics
+    assert len(live) > 500
+    lat = np.array([lt - pt for _, lt, pt in live]) * 1e-9
+    assert np.all(lat > 0), f"{int(np.sum(lat <= 0))} messages with publish time >= log time"
+    assert np.all(lat < LATENCY_MAX_S), (np.median(lat), lat.max())
+    print(f"publish -> log latency: median {np.median(lat) * 1e3:.2f} ms, max {lat.max() * 1e3:.2f} ms, n={lat.size}")
+
+
+def test_suite_bringup_default_bag_logs_sim_time_and_publishes_system_time(tmp_path):
+    """suite-bringup's own configuration (every node on the bench's sim time) is ros2 bag record --use-sim-time:
+    log time = sim time at receipt, publish time = the publisher's system clock (rosbag2 records send_timestamp
+    from the middleware too), so the two differ by the clocks' offset, never equal."""
+    from imu_driver.bags.bagio import read_arrays
+
+    out, msgs, (w0, w1), text = _suite_bringup(tmp_path, None)
+    assert "without a middleware publish time" not in text and len(msgs) > 500
+    log = np.array([lt for _, lt, _ in msgs])
+    pub = np.array([pt for _, _, pt in msgs])
+    assert log.max() < 60 * 1_000_000_000  # sim seconds from the bench's start (start_time_s 1 s)
+    assert np.all((pub >= w0) & (pub <= w1)), "publish times outside the run's wall-clock window"
+    imu = read_arrays(out, ["/imu/data_raw"])["imu/data_raw"]  # the suite's reader gives the same publish times
+    np.testing.assert_array_equal(imu["pub_t_ns"], [pt for tp, _, pt in msgs if tp == "/imu/data_raw"])

@@ -73,6 +73,8 @@ def test_every_executable_answers_help_with_its_parameters():
                 for name in spec.names():
                     assert f"  {ros_name(name)} = " in so, f"{exe} --help does not list {ros_name(name)}"
     assert "  gain = " in res["imu-filter-madgwick"][1]  # the imu_tools names too
+    assert "  gain_acc = 0.01  " in res["imu-complementary-filter"][1]
+    assert "  nmni.alpha = 0.99 " in res["imu-complementary-filter"][1]  # the suite's own names prefixed
 
 
 def test_node_executables_refuse_unknown_flags_in_one_line():

@@ -9,8 +9,8 @@
     topic_types: ""
     # bag log time: receive time on the node's ROS clock (as ros2 bag record; sim time under use_sim_time) or the message header stamp; one of 'receive', 'header'; read-only
     stamp_source: "receive"
-    # bag publish time: the middleware's source timestamp (rclpy MessageInfo; needs an executor that passes it, imu-record uses one) or the log time; one of 'log', 'middleware'; read-only
-    publish_time: "log"
+    # bag publish time: the middleware's source timestamp (the publisher's system clock, as rosbag2; the log time for a message without one, counted) or the log time; one of 'middleware', 'log'; read-only
+    publish_time: "middleware"
     # write the pending chunk to disk at least this often (wall) [s]; [0, 3600]
     flush_period_s: 0.5
     # subscription queue depth; [1, 1e+06]; read-only

@@ -335,7 +335,7 @@ def test_complementary_dropin_alias_set_through_the_parameter_service_reads_back
             # a name that is not this node's is refused, and creates nothing
             for name in ("alpha", "gain", "nmni.gain_acc"):
                 r = set_(name, 0.3)
-                assert not r.successful, name
+                assert not r.successful and "undeclared" in r.reason, (name, r.reason)
                 assert not node.has_parameter(name)
             assert node.filter.config.values()["alpha"] == pytest.approx(0.8, abs=1e-12)
         finally:

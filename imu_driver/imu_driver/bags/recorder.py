@@ -10,10 +10,14 @@ at its first message.
 
 Timing as ``ros2 bag record``: the log time of a message is its receive time on the recorder's ROS clock
 (sim time under ``use_sim_time``; the recorder switches ``use_sim_time`` on by itself as soon as ``/clock`` is
-published), its publish time the middleware's source timestamp (rclpy ``MessageInfo['source_timestamp']``;
-``publish_time: middleware``, what ``imu-record`` sets; the log time where the middleware gives none, and with
-``publish_time: log``, the default for a recorder spun by an EventsExecutor such as suite-bringup's, which in rclpy 7.1
-cannot deliver MessageInfo), and the header stamps stay as published.  A driver's latency or a
+published), its publish time the middleware's source timestamp (the message info's ``source_timestamp``: the
+publisher's system clock at publication, also under sim time, as rosbag2 records it), and the header stamps stay as
+published.  The subscriptions are :class:`~imu_driver.common.info_subscription.InfoSubscription` s, which get the
+message info under every executor (rclpy 7.1's EventsExecutor, which ``imu-record`` and ``suite-bringup`` spin,
+does not pass it to a subscription callback); the receive time is taken when the message is taken from the
+middleware.  A message without a source timestamp (0: the middleware gives none) gets its log time as publish
+time and is counted (:attr:`RecorderNode.publish_time_fallbacks`, in diagnostics and in the final log line);
+``publish_time: log`` makes every publish time the log time.  A driver's latency or a
 clock fault therefore shows in the recording as log time - header stamp.  A message that arrives before any
 valid time (sim time before the first /clock) is held and written at the first valid time.
 ``stamp_source: header`` makes the header stamp the log time instead (a TFMessage: its first transform's
@@ -36,6 +40,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from imu_driver.bags.bagio import SUITE_TYPES, BagError, BagWriter, message_class
+from imu_driver.common.info_subscription import InfoSubscription
 from imu_driver.common.params import ParamError, ParamSpec, param
 from imu_driver.common.ros_names import check_topic_name
 from imu_driver.common.ros_node import OK, WARN, DiagnosticsPublisher, SpecParameters, hardware_id
@@ -68,10 +73,10 @@ class RecorderParams(ParamSpec):
         read_only=True,
     )
     publish_time: str = param(
-        "log",
-        "bag publish time: the middleware's source timestamp (rclpy MessageInfo; needs an executor that passes it, "
-        "imu-record uses one) or the log time",
-        choices=("log", "middleware"),
+        "middleware",
+        "bag publish time: the middleware's source timestamp (the publisher's system clock, as rosbag2; the log time "
+        "for a message without one, counted) or the log time",
+        choices=("middleware", "log"),
         read_only=True,
     )
     flush_period_s: float = param(
@@ -143,9 +148,11 @@ class RecorderNode(Node):
         super().__init__(node_name, **kwargs)
         self.params = SpecParameters(self, [RecorderParams], on_change=self._on_change)
         p: RecorderParams = self.params.get(RecorderParams)
-        #: the subscriptions take rclpy's MessageInfo: the node must be spun by an executor that passes it
-        #: (SingleThreadedExecutor; ``node_main.run_node`` picks one when this is True)
-        self.wants_message_info = p.publish_time == "middleware"
+        #: publish times from the middleware's message info (else the log time)
+        self.middleware_publish_time = p.publish_time == "middleware"
+        #: messages recorded with the log time as publish time although publish_time is middleware (no source
+        #: timestamp from the middleware)
+        self.publish_time_fallbacks = 0
         out = p.output or str(
             Path("out") / ("record_" + datetime.datetime.now(datetime.timezone.utc).strftime("%Y%m%dT%H%M%SZ"))
         )
@@ -243,11 +250,14 @@ class RecorderNode(Node):
         else:
             qos = QoSProfile(depth=depth, reliability=ReliabilityPolicy.BEST_EFFORT, history=HistoryPolicy.KEEP_LAST)
         self.counts[topic] = 0
-        if self.wants_message_info:  # a (data, info) callback: rclpy passes the MessageInfo (source timestamp)
-            cb = functools.partial(self._on_msg, topic)
-        else:  # rclpy 7.1's EventsExecutor cannot deliver MessageInfo: a (data) callback
-            cb = functools.partial(self._on_msg, topic, info=None)
-        self._subs[topic] = self.create_subscription(cls, topic, cb, qos, raw=True)
+        if self.middleware_publish_time:  # the message info (source timestamp) under any executor
+            self._subs[topic] = InfoSubscription(
+                self, cls, topic, qos, functools.partial(self._on_msg, topic), self._now_ns, raw=True
+            )
+        else:
+            self._subs[topic] = self.create_subscription(
+                cls, topic, lambda data, topic=topic: self._on_msg(topic, data, None, self._now_ns()), qos, raw=True
+            )
         self.pending[topic] = typ
 
     def _discover(self) -> None:
@@ -277,14 +287,18 @@ class RecorderNode(Node):
                 return sec * 1_000_000_000 + nsec
         return None
 
-    def _on_msg(self, topic: str, data: bytes, info: dict | None) -> None:
+    def _on_msg(self, topic: str, data: bytes, info: dict | None, receive_ns: int) -> None:
+        """One message: ``info`` the middleware's message info (None: publish time = log time), ``receive_ns`` the
+        recorder's clock when it was taken."""
         if self.closed:
             return
         src = info.get("source_timestamp") if isinstance(info, dict) else None
         pub = int(src) if src else None  # 0 / missing: the middleware gave no source timestamp
+        if pub is None and self.middleware_publish_time:
+            self.publish_time_fallbacks += 1
         t_ns = self._stamp(topic, data)
         if t_ns is None or t_ns <= 0:
-            t_ns = self._now_ns()
+            t_ns = receive_ns
             if t_ns <= 0:
                 # no valid time yet (sim time before the first /clock): hold, write at the first valid time
                 if len(self._held) < 10000:
@@ -330,11 +344,19 @@ class RecorderNode(Node):
                 if topic not in self.writer.counts and topic not in self.unavailable:
                     self._add_to_bag(topic)
             self.writer.close()
-            self.get_logger().info(f"bag finalised: {self.output} ({self.message_count} messages)")
+            fallback = (
+                f"; {self.publish_time_fallbacks} without a middleware publish time (publish time = log time)"
+                if self.publish_time_fallbacks
+                else ""
+            )
+            self.get_logger().info(f"bag finalised: {self.output} ({self.message_count} messages{fallback})")
         return self.output
 
     def destroy_node(self):
         self.close()
+        for sub in self._subs.values():
+            if isinstance(sub, InfoSubscription):
+                sub.destroy()
         return super().destroy_node()
 
     def _status(self):
@@ -348,6 +370,8 @@ class RecorderNode(Node):
         kv = {f"count {t}": n for t, n in self.counts.items()}
         kv["output"] = str(self.output)
         kv["held_until_valid_time"] = self.held_total
+        kv["publish_time"] = self.params.get(RecorderParams).publish_time
+        kv["publish_time_from_log_time"] = self.publish_time_fallbacks
         return [("", level, msg, kv)]
 
 
@@ -410,8 +434,6 @@ def main(args=None) -> int:
             print(f"imu-record: error: {flag} must be > 0, got {v}", file=sys.stderr)
             return 2
     extra = ["--ros-args"] if not ros_args else []
-    if not any("publish_time:=" in a for a in ros_args):  # standalone: the middleware's publish time (as ros2 bag)
-        extra += ["-p", "publish_time:=middleware"]
     if ns.output:
         extra += ["-p", f"output:={ns.output}"]
     if ns.topics:

@@ -31,7 +31,7 @@ def parameters_help(specs, defaults=None, aliases=(), ros_name=None) -> str:
             name = ros_name(i.name) if ros_name is not None else i.name
             lines.append(f"  {name} = {yaml_scalar(d)}{unit}  ({i.range_text()}{ro})  {i.description}")
     if aliases:
-        lines.append("accepted other names (imu_tools):")
+        lines.append("imu_tools names:")
         for a in aliases:
             lines.append(f"  {a.name} = {yaml_scalar(a.default)}  {a.description}")
     return "\n".join(lines)
@@ -105,12 +105,7 @@ def run_node(cls, args=None, prog: str | None = None) -> int:
         ) as e:
             print(f"{prog}: error: {one_line(e)}", file=sys.stderr)
             return 2
-        if getattr(node, "wants_message_info", False):  # rclpy 7.1's EventsExecutor cannot pass MessageInfo
-            from rclpy.executors import SingleThreadedExecutor
-
-            ex = SingleThreadedExecutor()
-        else:
-            ex = EventsExecutor()
+        ex = EventsExecutor()
         ex.add_node(node)
         while not stop["flag"] and rclpy.ok():
             ex.spin_once(timeout_sec=0.05)

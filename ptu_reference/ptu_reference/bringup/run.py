@@ -25,6 +25,10 @@ Usage::
 * The run ends when the profile is finished (or after ``--duration`` sim seconds, the bench then holding its
   last pose), or on Ctrl-C / SIGTERM; the recorder then takes every delivered message and finalises the bag,
   whose path is printed.  Exit status 0; a bad parameter or config gives ``suite-bringup: error: ...`` and 2.
+* The bag is timed as ``ros2 bag record --use-sim-time``: log time = sim time at receipt, publish time = the
+  middleware's source timestamp (the publisher's system clock); the recorder gets it under this EventsExecutor
+  (:class:`imu_driver.common.info_subscription.InfoSubscription`).  Messages without one (publish time = log time)
+  are counted in the "bag written" line.
 * A compact status line (every wall second, at most 80 columns; fields that do not fit are left out whole,
   never cut): sim time with the achieved / requested real-time factor, rate per topic (sim Hz), the worst
   diagnostic level with the node(s) reporting it, the calibration each inclinometer uses
@@ -592,7 +596,9 @@ def main(args=None) -> int:
         if b.recorder is not None:
             path = b.recorder.close()
             n = b.recorder.message_count
-            print(f"{PROG}: bag written: {path} ({n} messages); read it back with: imu-replay {path} --offline")
+            nf = b.recorder.publish_time_fallbacks
+            fallback = f", {nf} without a middleware publish time (publish time = log time)" if nf else ""
+            print(f"{PROG}: bag written: {path} ({n} messages{fallback}); read it back with: imu-replay {path} --offline")
         print(
             f"{PROG}: done at sim time {b.bench.sim_time_s - start_sim:.2f} s "
             f"({'interrupted' if stop['flag'] else 'finished'}) in {time.monotonic() - t_start_wall:.1f} s wall",
