@@ -175,3 +175,35 @@ def test_suite_bringup_default_bag_logs_sim_time_and_publishes_system_time(tmp_p
     assert np.all((pub >= w0) & (pub <= w1)), "publish times outside the run's wall-clock window"
     imu = read_arrays(out, ["/imu/data_raw"])["imu/data_raw"]  # the suite's reader gives the same publish times
     np.testing.assert_array_equal(imu["pub_t_ns"], [pt for tp, _, pt in msgs if tp == "/imu/data_raw"])
+
+
+def test_a_message_without_a_source_timestamp_gets_the_log_time_and_is_counted(tmp_path):
+    """Where the middleware gives no source timestamp (0), the publish time is the log time, and the recorder
+    counts it (diagnostics, and suite-bringup's bag line); a message with one keeps it."""
+    from rclpy.parameter import Parameter
+    from rclpy.serialization import serialize_message
+
+    from imu_driver.bags.bagio import read_arrays
+    from imu_driver.bags.recorder import RecorderNode
+    from imu_driver.common.msg_conv import make_imu, ns_to_stamp
+    from imu_driver.common.ros_testing import ros_context
+
+    out = tmp_path / "rec"
+    data = serialize_message(make_imu(ns_to_stamp(5_000_000_000), "imu_link", [0.0, 0.0, 0.0], [0.0, 0.0, 9.8]))
+    with ros_context() as ctx:
+        rec = RecorderNode(
+            context=ctx,
+            parameter_overrides=[Parameter("output", value=str(out)), Parameter("topics", value="imu/data_raw")],
+        )
+        try:
+            rec._on_msg("/imu/data_raw", data, {"source_timestamp": 0}, 7_000_000_000)  # none from the middleware
+            rec._on_msg("/imu/data_raw", data, {"source_timestamp": 7_900_000_000}, 8_000_000_000)
+            assert rec.publish_time_fallbacks == 1
+            kv = {v.key: v.value for v in rec.diag.publish().status[0].values}
+            assert kv["publish_time_from_log_time"] == "1" and kv["publish_time"] == "middleware"
+        finally:
+            rec.close()
+            rec.destroy_node()
+    a = read_arrays(out)["imu/data_raw"]
+    assert a["log_t_ns"].tolist() == [7_000_000_000, 8_000_000_000]
+    assert a["pub_t_ns"].tolist() == [7_000_000_000, 7_900_000_000]

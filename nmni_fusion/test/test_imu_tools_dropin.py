@@ -252,14 +252,19 @@ def test_dropin_declares_exactly_the_imu_tools_parameter_set(package):
     from nmni_fusion.node import all_specs
 
     expected = IMU_TOOLS_PARAMETERS[package]
-    names = {"imu_filter_madgwick": C.IMU_FILTER_MADGWICK_NAMES, "imu_complementary_filter": C.IMU_COMPLEMENTARY_FILTER_NAMES}
+    names = {
+        "imu_filter_madgwick": C.IMU_FILTER_MADGWICK_NAMES,
+        "imu_complementary_filter": C.IMU_COMPLEMENTARY_FILTER_NAMES,
+    }
     assert sorted(names[package]) == sorted(expected)  # the module's list is imu_tools' list
     with ros_context() as ctx:
         node = DROPINS[package](context=ctx)
         try:
             declared = {n: p.value for n, p in node._parameters.items()}
-            unprefixed = {n for n in declared if not n.startswith(C.EXTRAS_PREFIX) and not n.startswith("qos_overrides.")}
-            assert unprefixed == set(expected) | ROS_OWN, (unprefixed ^ (set(expected) | ROS_OWN))
+            unprefixed = {
+                n for n in declared if not n.startswith(C.EXTRAS_PREFIX) and not n.startswith("qos_overrides.")
+            }
+            assert unprefixed == set(expected) | ROS_OWN, unprefixed ^ (set(expected) | ROS_OWN)
             for name, default in expected.items():  # imu_tools' default, of imu_tools' type
                 v = declared[name]
                 assert type(v) is type(default), (name, v, default)
@@ -290,7 +295,9 @@ def _param_service(ex, client_node, node_name):
         return fut.result()
 
     def set_(name, value):
-        (r,) = call(set_cli, SetParameters.Request(parameters=[Parameter(name, value=value).to_parameter_msg()])).results
+        (r,) = call(
+            set_cli, SetParameters.Request(parameters=[Parameter(name, value=value).to_parameter_msg()])
+        ).results
         return r
 
     def get(*names):

@@ -10,14 +10,16 @@ publisher's system clock at publication, ``received_timestamp``, sequence number
 the caller's clock at that moment; ``execute`` calls ``callback(msg, info, receive_ns)`` for each, in order.
 
 The subscription is an rcl subscription like any other (the graph, ``count_subscribers`` and QoS matching see
-it); it is not in ``node.subscriptions`` and has no QoS event handlers.  :meth:`InfoSubscription.destroy` removes it
-(``Node.destroy_node`` does not destroy Waitables).
+it) with rclpy's default event handlers (a warning for a publisher with incompatible QoS or type); it is not in
+``node.subscriptions``.  :meth:`InfoSubscription.destroy` removes it (``Node.destroy_node`` does not destroy
+Waitables).
 """
 
 from __future__ import annotations
 
 from typing import Any, Callable
 
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.impl.implementation_singleton import rclpy_implementation
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
@@ -59,7 +61,12 @@ class InfoSubscription(Waitable):
         self._index: int | None = None
         self._ready = False
         self._destroyed = False
+        self.event_handlers = SubscriptionEventCallbacks().create_event_handlers(
+            node.default_callback_group, self.handle, topic
+        )
         node.add_waitable(self)
+        for handler in self.event_handlers:
+            node.add_waitable(handler)
 
     # Waitable API (rclpy.waitable.Waitable)
     def __enter__(self):
@@ -111,8 +118,11 @@ class InfoSubscription(Waitable):
         if self._destroyed:
             return
         self._destroyed = True
-        try:
-            self.node.remove_waitable(self)
-        except ValueError:  # already removed
-            pass
+        for w in [self] + list(self.event_handlers):
+            try:
+                self.node.remove_waitable(w)
+            except ValueError:  # already removed
+                pass
+        for handler in self.event_handlers:
+            handler.destroy()
         self.handle.destroy_when_not_in_use()

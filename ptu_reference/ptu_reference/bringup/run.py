@@ -598,7 +598,9 @@ def main(args=None) -> int:
             n = b.recorder.message_count
             nf = b.recorder.publish_time_fallbacks
             fallback = f", {nf} without a middleware publish time (publish time = log time)" if nf else ""
-            print(f"{PROG}: bag written: {path} ({n} messages{fallback}); read it back with: imu-replay {path} --offline")
+            print(
+                f"{PROG}: bag written: {path} ({n} messages{fallback}); read it back with: imu-replay {path} --offline"
+            )
         print(
             f"{PROG}: done at sim time {b.bench.sim_time_s - start_sim:.2f} s "
             f"({'interrupted' if stop['flag'] else 'finished'}) in {time.monotonic() - t_start_wall:.1f} s wall",
