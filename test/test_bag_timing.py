@@ -106,7 +106,6 @@ def test_stamp_source_header_makes_log_time_the_header_stamp(tmp_path):
 
 
 ROOT = __import__("pathlib").Path(__file__).resolve().parents[1]
-PACKAGES = ("imu_driver", "nmni_fusion", "oacp_inclinometer", "redundancy_monitor", "ptu_reference")
 LATENCY_MAX_S = 0.5  # publish -> receive inside one process: milliseconds; far more is a stall or another clock
 RECORDER_ON_SYSTEM_CLOCK = "recorder:\n  ros__parameters:\n    use_sim_time: false\n    auto_sim_time: false\n"
 
@@ -121,14 +120,14 @@ def _suite_bringup(tmp_path, overlay: str | None):
 
     from mcap.reader import make_reader
 
+    from imu_driver.common.ros_testing import checkout_env
+
     out = tmp_path / "bag"
     configs = [str(ROOT / "ptu_reference" / "config" / "bringup.yaml")]
     if overlay:
         (tmp_path / "overlay.yaml").write_text(overlay)
         configs.append(str(tmp_path / "overlay.yaml"))
-    env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join([str(ROOT / p) for p in PACKAGES] + [env.get("PYTHONPATH", "")])
-    env["ROS_DOMAIN_ID"] = str(201 + os.getpid() % 30)  # not the domain of this test process
+    env = checkout_env(ROS_DOMAIN_ID=str(201 + os.getpid() % 30))  # not the domain of this test process
     args = ["--only", "lsm9ds1_sim", "--duration", "3", "--output", str(out), "--quiet"]
     for c in configs:
         args += ["--config", c]

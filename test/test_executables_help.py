@@ -41,9 +41,14 @@ def _node_classes():
 
 
 def _run_all(args, only=None):
+    from imu_driver.common.ros_testing import checkout_env
+
     eps = [e for e in _entry_points() if only is None or e in only]
+    env = checkout_env()  # this checkout's code, also where the installed scripts belong to another
     procs = {
-        exe: subprocess.Popen([str(BIN / exe)] + args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        exe: subprocess.Popen(
+            [str(BIN / exe)] + args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env
+        )
         for exe in eps
     }
     out = {}

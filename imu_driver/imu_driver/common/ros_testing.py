@@ -5,6 +5,7 @@ from __future__ import annotations
 import contextlib
 import os
 import time
+from pathlib import Path
 from typing import Callable, Iterator
 
 import rclpy
@@ -12,6 +13,20 @@ from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+
+#: the suite's five packages, each a folder of the checkout holding the Python package of the same name
+PACKAGES = ("imu_driver", "nmni_fusion", "oacp_inclinometer", "redundancy_monitor", "ptu_reference")
+
+
+def checkout_env(**extra: str) -> dict[str, str]:
+    """The environment for a subprocess that runs this checkout's packages: their folders on PYTHONPATH, before
+    the installed ones (an editable install of another checkout is found after PYTHONPATH); ``extra`` overrides."""
+    root = Path(__file__).resolve().parents[3]
+    env = dict(os.environ)
+    dirs = [str(root / p) for p in PACKAGES if (root / p / p).is_dir()]
+    env["PYTHONPATH"] = os.pathsep.join(dirs + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else []))
+    env.update(extra)
+    return env
 
 
 @contextlib.contextmanager
