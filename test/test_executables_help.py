@@ -41,9 +41,14 @@ def _node_classes():
 
 
 def _run_all(args, only=None):
+    from imu_driver.common.ros_testing import checkout_env
+
     eps = [e for e in _entry_points() if only is None or e in only]
+    env = checkout_env()  # this checkout's code, also where the installed scripts belong to another
     procs = {
-        exe: subprocess.Popen([str(BIN / exe)] + args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        exe: subprocess.Popen(
+            [str(BIN / exe)] + args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env
+        )
         for exe in eps
     }
     out = {}
@@ -73,6 +78,8 @@ def test_every_executable_answers_help_with_its_parameters():
                 for name in spec.names():
                     assert f"  {ros_name(name)} = " in so, f"{exe} --help does not list {ros_name(name)}"
     assert "  gain = " in res["imu-filter-madgwick"][1]  # the imu_tools names too
+    assert "  gain_acc = 0.01  " in res["imu-complementary-filter"][1]
+    assert "  nmni.alpha = 0.99 " in res["imu-complementary-filter"][1]  # the suite's own names prefixed
 
 
 def test_node_executables_refuse_unknown_flags_in_one_line():
