@@ -139,3 +139,14 @@ def thesis_summary(path: str) -> str:
         f"under its own conditions and numeric criteria; {differ} row(s) run under conditions that differ and "
         f"count as not agreeing. Row by row: [docs/thesis.md](docs/thesis.md)."
     )
+
+
+def node_defaults() -> str:
+    """The settings the fusion node ships with (``nmni_fusion.params.RECOMMENDED``) against the specs' defaults."""
+    from nmni_fusion.params import FILTER_SPECS, RECOMMENDED
+
+    spec_default = {i.name: i.default for s in FILTER_SPECS for i in s.infos()}
+    rows = ["| parameter | `nmni-fusion` ships | the specs' default (batch API, thesis) |", "|---|---|---|"]
+    for k, v in RECOMMENDED.items():
+        rows.append(f"| `{k}` | `{v}` | `{spec_default[k]}` |")
+    return "\n".join(rows) + "\n"

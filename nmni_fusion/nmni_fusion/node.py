@@ -56,12 +56,10 @@ from .imu_tools_compat import (
 )
 from .params import (
     ALGORITHM_SPECS,
+    FILTER_SPECS,
+    RECOMMENDED,
     CommonParams,
-    ComplementaryParams,
     ImprovedParams,
-    KalmanParams,
-    MadgwickParams,
-    MahonyParams,
     NmniParams,
     NodeParams,
 )
@@ -82,15 +80,6 @@ INPUT_QUEUE_DEPTH = 100
 #: the receive times (:meth:`FusionNode.receive_interval`) and diagnostics WARN
 FROZEN_STAMPS = 3
 
-FILTER_SPECS = (
-    CommonParams,
-    NmniParams,
-    ImprovedParams,
-    MadgwickParams,
-    MahonyParams,
-    ComplementaryParams,
-    KalmanParams,
-)
 
 
 def all_specs() -> tuple[type[ParamSpec], ...]:
@@ -100,7 +89,10 @@ def all_specs() -> tuple[type[ParamSpec], ...]:
 
 def config_yaml(node_name: str = "/**") -> str:
     """The shipped config/nmni_fusion.yaml: every spec's ``to_yaml`` merged under one node."""
-    parts = [s.to_yaml(node_name).splitlines() for s in all_specs()]
+    parts = [
+        s.to_yaml(node_name, {k: v for k, v in FusionNode.DEFAULTS.items() if k in s.names()}).splitlines()
+        for s in all_specs()
+    ]
     lines = [
         "# generated from nmni_fusion.node.config_yaml() (NodeParams, "
         + ", ".join(s.__name__ for s in all_specs()[1:])
@@ -123,8 +115,9 @@ except ImportError:  # pragma: no cover - depends on the environment
 
 
 class FusionNode(Node):
-    #: spec defaults replaced for this executable (imu_tools drop-ins: imu_tools_compat.*_DEFAULTS)
-    DEFAULTS: dict = {}
+    #: spec defaults replaced for this executable: the recommended settings (``params.RECOMMENDED``); the imu_tools
+    #: drop-ins replace them with imu_tools' own (imu_tools_compat.*_DEFAULTS)
+    DEFAULTS: dict = RECOMMENDED
     ALIASES = ALL_ALIASES
     #: our parameter name -> the ROS name this executable declares (None: the same; the imu_tools drop-in
     #: prefixes the suite's extras with ``nmni.``)

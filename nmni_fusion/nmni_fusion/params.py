@@ -27,6 +27,8 @@ __all__ = [
     "ParamError",
     "THESIS_STARTUP",
     "THESIS_STARTUP_IMPROVED",
+    "RECOMMENDED",
+    "THESIS_FILTER",
 ]
 
 ALGORITHMS = ("madgwick", "mahony", "complementary", "kalman")
@@ -142,8 +144,8 @@ class KalmanParams(ParamSpec):
 
 @dataclass(frozen=True)
 class ImprovedParams(ParamSpec):
-    """Extensions of the improved variant (only active with ``variant='improved'``; defaults = the values
-    kept after the BROAD comparison, see README)."""
+    """Extensions of the improved variant (only active with ``variant='improved'``).  How the defaults were chosen
+    and what they score is in docs/filters_robustness.md and docs/benchmarks.md."""
 
     acc_lowpass_tau: float = param(
         3.0,
@@ -256,8 +258,8 @@ class ImprovedParams(ParamSpec):
         0.0,
         "improved (Madgwick/Mahony): the published orientation is predicted this far "
         "ahead along the current corrected body rate (output only; compensates a "
-        "gyro-vs-accelerometer timing lag of a particular sensor: see "
-        "nmni_fusion.profiles, e.g. BROAD's IMU 0.75 sample; 0 = neutral)",
+        "gyro-vs-accelerometer timing lag of a particular sensor, whose value "
+        "comes from a sensor profile, nmni_fusion.profiles; 0 = neutral)",
         unit="s",
         min=-0.1,
         max=0.1,
@@ -568,6 +570,15 @@ class NodeParams(ParamSpec):
 #: variant's windows as sample counts (1000 and 500, its windows before they were durations).
 THESIS_STARTUP = dict(nmni_startup="rest_at_power_up", nmni_bias_samples=100, nmni_window=10)
 THESIS_STARTUP_IMPROVED = dict(THESIS_STARTUP, improved_bias_samples=1000, improved_window=500)
+
+#: The recommended settings, the ones the node ships with (``nmni-fusion``, config/nmni_fusion.yaml): the improved
+#: variant (strapdown-frame accelerometer low-pass, in-motion gyro bias, first-rest start-up, heading-only
+#: magnetometer) with β = 0.02 for Madgwick (Mahony keeps Kp/Ki); neutral sensor timing.  The specs' own defaults
+#: are the thesis' values (the batch API's defaults and the thesis reproduction); ``estimate(..., **RECOMMENDED)``
+#: runs the node's settings offline.
+RECOMMENDED = dict(variant="improved", beta=0.02)
+#: The thesis' filter settings spelled out (the specs' defaults): the plain variant, Madgwick β = 0.40.
+THESIS_FILTER = dict(variant="thesis", beta=0.40)
 
 
 def check_kw(spec_list, params: dict) -> dict:

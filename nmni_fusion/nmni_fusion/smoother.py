@@ -8,7 +8,7 @@ Definition (what :func:`smooth` computes; ``test_smoother.py`` checks it against
 1. **Gyro time alignment.** ``g'(t) = g(t + a·Δt)`` with ``a = gyr_advance`` samples (linear interpolation between
    neighbouring samples, the last sample held): the filter kernels integrate sample ``ω_k`` over ``[k-1, k]``;
    e.g. with ``a = 0.5`` the interval gets the rate of its right end ``(ω_k + ω_{k+1})/2``, i.e. the gyro signal
-   is advanced half a sample against the accelerometer (and the reference); the default (BROAD's IMU) is 1.  Only
+   is advanced half a sample against the accelerometer (and the reference); the default is 0 (neutral), BROAD's IMU profile 1.  Only
    an offline method can do this (it needs the next sample).
 2. **Forward pass.** ``q_f = estimate(g', acc, mag)``: the causal filter, unchanged.
 3. **Backward pass.** The same causal filter on the time-reversed recording: row ``j`` of the reversed input
@@ -77,7 +77,7 @@ class SmootherParams(ParamSpec):
         0.0,
         "offline smoother: advance of the gyro signal against the accelerometer "
         "before both passes (linear interpolation; 0 = none: neutral; a sensor's own "
-        "value comes from nmni_fusion.profiles, e.g. BROAD's IMU 1)",
+        "value comes from a sensor profile, nmni_fusion.profiles)",
         unit="samples",
         min=-5.0,
         max=5.0,
@@ -95,8 +95,8 @@ class SmootherParams(ParamSpec):
     incl_advance: float = param(
         0.0,
         "offline smoother: advance of the gyro signal against the accelerometer in "
-        "the strapdown of the inclination refinement (step 6; 0 = neutral; BROAD's "
-        "IMU 0.75, nmni_fusion.profiles)",
+        "the strapdown of the inclination refinement (step 6; 0 = neutral; a sensor's "
+        "own value comes from a sensor profile, nmni_fusion.profiles)",
         unit="samples",
         min=-5.0,
         max=5.0,

@@ -51,11 +51,15 @@ class NodeEntry:
         return f"/{ns}/{self.name}" if ns else f"/{self.name}"
 
 
+#: The bench's four filters are the thesis' comparison (Madgwick and Mahony, each with and without NMNI), so they
+#: run the thesis' filter settings (``nmni_fusion.params.THESIS_FILTER``, spelled out here: the graph must not
+#: import an optional package), not the node's recommended defaults.
+_THESIS_FILTER = dict(variant="thesis", beta=0.40)
 FUSION_INSTANCES = {
-    "madgwick": dict(algorithm="madgwick", nmni=False),
-    "nmni_madgwick": dict(algorithm="madgwick", nmni=True),
-    "mahony": dict(algorithm="mahony", nmni=False),
-    "nmni_mahony": dict(algorithm="mahony", nmni=True),
+    "madgwick": dict(algorithm="madgwick", nmni=False, **_THESIS_FILTER),
+    "nmni_madgwick": dict(algorithm="madgwick", nmni=True, **_THESIS_FILTER),
+    "mahony": dict(algorithm="mahony", nmni=False, **_THESIS_FILTER),
+    "nmni_mahony": dict(algorithm="mahony", nmni=True, **_THESIS_FILTER),
 }
 
 SUITE_NODES: list[NodeEntry] = (

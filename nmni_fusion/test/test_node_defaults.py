@@ -1,0 +1,67 @@
+"""The node ships the recommended settings (params.RECOMMENDED: the improved variant, β = 0.02), declared as its
+defaults and written into config/nmni_fusion.yaml; the batch API keeps the specs' (thesis) defaults; the bench's
+four filters run the thesis' settings; the imu_tools drop-ins keep imu_tools' defaults."""
+
+import numpy as np
+import pytest
+import yaml
+
+from nmni_fusion.batch import estimate
+from nmni_fusion.params import RECOMMENDED, THESIS_FILTER, CommonParams, MadgwickParams
+
+rclpy = pytest.importorskip("rclpy")
+
+
+def test_recommended_differs_from_the_spec_defaults_and_the_yaml_ships_it():
+    from nmni_fusion.node import FusionNode, config_yaml
+
+    assert RECOMMENDED["variant"] == "improved" and CommonParams().variant == "thesis"
+    assert RECOMMENDED["beta"] != MadgwickParams().beta and THESIS_FILTER["beta"] == MadgwickParams().beta
+    assert FusionNode.DEFAULTS == RECOMMENDED
+    vals = yaml.safe_load(config_yaml())["/**"]["ros__parameters"]
+    for k, v in RECOMMENDED.items():
+        assert vals[k] == v, k
+
+
+def test_node_started_without_parameters_runs_the_recommended_filter():
+    from imu_driver.common.ros_testing import ros_context
+    from nmni_fusion.node import FusionNode, ImuFilterMadgwickNode
+
+    with ros_context() as ctx:
+        node = FusionNode("defaults_probe", context=ctx)
+        try:
+            assert node.get_parameter("variant").value == "improved"
+            assert node.get_parameter("beta").value == pytest.approx(0.02)
+            rec = node.filter.config.record
+            assert rec.improved == 1 and rec.beta == pytest.approx(0.02)
+        finally:
+            node.destroy_node()
+        drop = ImuFilterMadgwickNode("dropin_probe", context=ctx)
+        try:
+            assert drop.get_parameter("gain").value == pytest.approx(0.1)  # imu_tools' default
+            assert drop.filter.config.record.improved == 0
+        finally:
+            drop.destroy_node()
+
+
+def test_bench_filters_run_the_thesis_settings():
+    from ptu_reference.bringup.suite_graph import FUSION_INSTANCES
+
+    assert set(FUSION_INSTANCES) == {"madgwick", "nmni_madgwick", "mahony", "nmni_mahony"}
+    for p in FUSION_INSTANCES.values():
+        assert {k: p[k] for k in THESIS_FILTER} == THESIS_FILTER
+
+
+def test_recommended_settings_are_better_than_the_thesis_defaults_on_a_moving_start():
+    """What the recommendation is for: a simulated LSM9DS1 with a turn-on gyro bias, switched on in motion (0.2 s),
+    scored over the motion against the simulator's exact truth."""
+    rob = pytest.importorskip("ptu_reference.evaluation.robustness")
+    errs = {}
+    for seed in (0, 1):
+        trial = rob.scene(rate=100.0, seconds=30.0, motion_start=0.2, seed=seed)
+        for name, kw in (("recommended", RECOMMENDED), ("thesis", THESIS_FILTER)):
+            q = estimate(trial.gyr, trial.acc, rate=trial.rate, algorithm="madgwick", nmni=True, **kw)
+            assert np.all(np.isfinite(q[1:]))
+            errs.setdefault(name, []).append(rob.inclination_rmse(q, trial))
+    rec, thesis = np.mean(errs["recommended"]), np.mean(errs["thesis"])
+    assert rec < 0.8 * thesis and rec < 2.0, errs
