@@ -1,4 +1,4 @@
-# generated from nmni_fusion.node.config_yaml() (NodeParams, CommonParams, NmniParams, ImprovedParams, MadgwickParams, MahonyParams, ComplementaryParams, KalmanParams, PlausibilityParams); do not edit by hand
+# generated from nmni_fusion.node.config_yaml() (NodeParams, MadgwickParams, MahonyParams, ComplementaryParams, KalmanParams, NmniParams, CommonParams, ImprovedParams, PlausibilityParams); do not edit by hand
 /**:
   ros__parameters:
     # orientation filter; one of 'madgwick', 'mahony', 'complementary', 'kalman'; read-only
@@ -49,12 +49,24 @@
     tf_child_frame_id: ""
     # orientation of the sensor frame in tf_child_frame_id (the sensor's mount_rpy) [rad]; [-6.28319, 6.28319]; read-only
     tf_mount_rpy: [0.0, 0.0, 0.0]
-    # world frame of the output orientation (imu_tools' lowercase accepted); one of 'ENU', 'NED', 'NWU', 'enu', 'ned', 'nwu'
-    world_frame: "ENU"
-    # 'thesis' = the thesis algorithm; 'improved' = with the rest-phase extensions of ImprovedParams; one of 'thesis', 'improved'
-    variant: "thesis"
-    # complementary and Kalman: 'quaternion' = the gyro integrates a quaternion and the tilt (9D: heading) is corrected about world axes from the accelerometer's gravity direction (magnetometer's north): any orientation; 'euler' = the thesis' per-axis roll/pitch/yaw form (singular at pitch ±90°: the Euler rates diverge and roll is undefined); one of 'quaternion', 'euler'
-    tilt_form: "quaternion"
+    # Madgwick gradient-descent gain β [rad/s]; [0, 10]
+    beta: 0.02
+    # 9D magnetometer gradient: 'published' = Madgwick (2010) Jᵀf_b with b = (b_x, 0, b_z) in the report's x-north frame (= ahrs, imu_tools 'nwu'); 'imu_tools_enu' = the same Jᵀf_b with b on the ENU north axis (imu_tools 'enu'); 'tangential' = the suite's earlier form (radial part dropped); one of 'published', 'imu_tools_enu', 'tangential'
+    mag_gradient: "published"
+    # Mahony proportional gain Kp on e = a × d (+ m × b) [rad/s]; [0, 100]
+    kp: 0.7
+    # Mahony integral gain Ki [rad/s²]; [0, 100]
+    ki: 0.002
+    # complementary weight α of the gyro angle: θ = α·θ_gyro + (1 − α)·θ_acc [1]; [0, 1]
+    alpha: 0.98
+    # Kalman process noise of the angle (Q_acc, scaled by Δt) [rad²/s]; [0, 1e+06]
+    Q_acc: 0.05
+    # Kalman process noise of the gyro bias (Q_bias, scaled by Δt) [rad²/s³]; [0, 1e+06]
+    Q_bias: 0.1
+    # Kalman measurement noise of the accelerometer angle [rad²]; [1e-12, 1e+06]
+    R: 0.0006
+    # process model, both with Q = diag(Q_acc, Q_bias)·Δt: 'rate_input' = x' = B x + [Δt, 0]ᵀ·rate (the thesis' prose: the gyro drives the prediction); 'no_input' = eq. II.12 read literally, x' = B x (rate ignored); one of 'rate_input', 'no_input'
+    kalman_form: "rate_input"
     # start-up: 'first_rest' = integrate from the first sample and adopt the bias at the first real rest (gyro and accelerometer steady); 'rest_at_power_up' = the thesis: the sensor is assumed at rest at power-up, the calibration samples are output as zero rate and motion restarts the calibration; one of 'first_rest', 'rest_at_power_up'
     nmni_startup: "first_rest"
     # N as a time: start-up rest duration averaged into the gyro bias (default = the thesis' N = 100 samples at its 119 Hz) [s]; [0.001, 1000]
@@ -67,6 +79,12 @@
     nmni_window: 0
     # ARS: angular-rate sensitivity (1 LSB) bounding each threshold renovation [deg/s]; [0, 10]
     nmni_ars: 0.00875
+    # world frame of the output orientation (imu_tools' lowercase accepted); one of 'ENU', 'NED', 'NWU', 'enu', 'ned', 'nwu'
+    world_frame: "ENU"
+    # 'thesis' = the thesis algorithm; 'improved' = with the rest-phase extensions of ImprovedParams; one of 'thesis', 'improved'
+    variant: "improved"
+    # complementary and Kalman: 'quaternion' = the gyro integrates a quaternion and the tilt (9D: heading) is corrected about world axes from the accelerometer's gravity direction (magnetometer's north): any orientation; 'euler' = the thesis' per-axis roll/pitch/yaw form (singular at pitch ±90°: the Euler rates diverge and roll is undefined); one of 'quaternion', 'euler'
+    tilt_form: "quaternion"
     # improved (Madgwick/Mahony): time constant of the low-pass of the raw specific force in the gyro-strapdown frame before the tilt correction (0 = off) [s]; [0, 1000]
     acc_lowpass_tau: 3.0
     # improved (Madgwick/Mahony) 9D: time constant of the heading-only magnetometer correction; with mag_tau_clean > 0 it applies while the field is or was recently disturbed (0 = no magnetometer correction) [s]; [0, 10000]
@@ -97,7 +115,7 @@
     motion_bias_max: 2.0
     # improved (Madgwick/Mahony): order of the strapdown-frame acc low-pass: 1 = first order (τ = acc_lowpass_tau), 2 = Butterworth with cut-off √2/(2π·acc_lowpass_tau) as VQF's tauAcc; one of 1, 2
     acc_lowpass_order: 2
-    # improved (Madgwick/Mahony): the published orientation is predicted this far ahead along the current corrected body rate (output only; compensates a gyro-vs-accelerometer timing lag of a particular sensor: see nmni_fusion.profiles, e.g. BROAD's IMU 0.75 sample; 0 = neutral) [s]; [-0.1, 0.1]
+    # improved (Madgwick/Mahony): the published orientation is predicted this far ahead along the current corrected body rate (output only; compensates a gyro-vs-accelerometer timing lag of a particular sensor, whose value comes from a sensor profile, nmni_fusion.profiles; 0 = neutral) [s]; [-0.1, 0.1]
     output_lead: 0.0
     # improved: average the strapdown-frame specific force over the first acc_lowpass_tau seconds and align the tilt with it fully at every sample (VQF's filter initialisation: a start in motion converges within acc_lowpass_tau), then the regular low-pass and gain; any
     acc_init_average: true
@@ -149,24 +167,6 @@
     mag_new_min_gyr: 20.0
     # improved 9D: how long the faster recovery correction runs after a disturbance ends [s]; [0, 10000]
     mag_recover_time: 5.0
-    # Madgwick gradient-descent gain β [rad/s]; [0, 10]
-    beta: 0.4
-    # 9D magnetometer gradient: 'published' = Madgwick (2010) Jᵀf_b with b = (b_x, 0, b_z) in the report's x-north frame (= ahrs, imu_tools 'nwu'); 'imu_tools_enu' = the same Jᵀf_b with b on the ENU north axis (imu_tools 'enu'); 'tangential' = the suite's earlier form (radial part dropped); one of 'published', 'imu_tools_enu', 'tangential'
-    mag_gradient: "published"
-    # Mahony proportional gain Kp on e = a × d (+ m × b) [rad/s]; [0, 100]
-    kp: 0.7
-    # Mahony integral gain Ki [rad/s²]; [0, 100]
-    ki: 0.002
-    # complementary weight α of the gyro angle: θ = α·θ_gyro + (1 − α)·θ_acc [1]; [0, 1]
-    alpha: 0.98
-    # Kalman process noise of the angle (Q_acc, scaled by Δt) [rad²/s]; [0, 1e+06]
-    Q_acc: 0.05
-    # Kalman process noise of the gyro bias (Q_bias, scaled by Δt) [rad²/s³]; [0, 1e+06]
-    Q_bias: 0.1
-    # Kalman measurement noise of the accelerometer angle [rad²]; [1e-12, 1e+06]
-    R: 0.0006
-    # process model, both with Q = diag(Q_acc, Q_bias)·Δt: 'rate_input' = x' = B x + [Δt, 0]ᵀ·rate (the thesis' prose: the gyro drives the prediction); 'no_input' = eq. II.12 read literally, x' = B x (rate ignored); one of 'rate_input', 'no_input'
-    kalman_form: "rate_input"
     # configured gyroscope full scale (LSM9DS1: 245, 500 or 2000) [deg/s]; [1, 100000]
     gyro_full_scale: 245.0
     # a gyro axis beyond this multiple of the full scale is implausible (rejected, counted, WARN) [1]; [1, 1000]

@@ -81,7 +81,6 @@ INPUT_QUEUE_DEPTH = 100
 FROZEN_STAMPS = 3
 
 
-
 def all_specs() -> tuple[type[ParamSpec], ...]:
     """Every parameter spec the node declares (NodeParams first)."""
     return (NodeParams,) + FILTER_SPECS + (PlausibilityParams,)

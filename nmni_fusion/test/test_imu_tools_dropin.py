@@ -25,6 +25,7 @@ from imu_driver.common.quaternion import (  # noqa: E402
 )
 from imu_driver.common.ros_testing import ros_context  # noqa: E402
 from nmni_fusion.batch import estimate  # noqa: E402
+from nmni_fusion.params import RECOMMENDED  # noqa: E402
 from nmni_fusion.node import FusionNode, ImuComplementaryFilterNode, ImuFilterMadgwickNode  # noqa: E402
 
 DATA = Path(__file__).resolve().parent / "data"
@@ -118,7 +119,17 @@ def test_launch_argument_names_and_runtime_gain():
             assert node.params.get(NodeParams).world_frame_id == "map"
             t, gyr, acc, mag, _ = _motion(200)
             msgs, _ = _feed(node, t, gyr, acc, mag, mag_offset=(1e-5, 0.0, -3e-6))  # hard iron removed
-            q_batch = estimate(gyr, acc, mag, rate=RATE, algorithm="madgwick", nmni=False, beta=0.05, world_frame="NED")
+            # the full node ships the recommended settings (RECOMMENDED); gain is its beta
+            q_batch = estimate(
+                gyr,
+                acc,
+                mag,
+                rate=RATE,
+                algorithm="madgwick",
+                nmni=False,
+                **dict(RECOMMENDED, beta=0.05),
+                world_frame="NED",
+            )
             np.testing.assert_allclose(np.abs(np.sum(_quats(msgs) * q_batch, axis=1)), 1.0, atol=1e-9)
             r = node.set_parameters([Parameter("gain", value=0.3)])
             assert r[0].successful and node.params.get(MadgwickParams).beta == 0.3

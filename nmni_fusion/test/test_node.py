@@ -44,7 +44,9 @@ def test_fusion_node_end_to_end():
                 Parameter("algorithm", value="madgwick"),
                 Parameter("nmni", value=True),
                 Parameter("stale_timeout", value=0.3),
-                # the thesis' start-up (rest at power-up, N = 100, n = 10): its bias rule is checked below
+                # the thesis' filter and start-up (rest at power-up, N = 100, n = 10): its bias rule is checked below
+                Parameter("variant", value="thesis"),
+                Parameter("beta", value=0.40),
                 Parameter("nmni_startup", value="rest_at_power_up"),
                 Parameter("nmni_bias_samples", value=100),
                 Parameter("nmni_window", value=10),
@@ -225,6 +227,7 @@ def test_fusion_node_reports_the_hard_iron_tracker():
                 Parameter("variant", value="improved"),
                 Parameter("improved_bias_samples", value=200),
                 Parameter("improved_window", value=100),
+                Parameter("stale_timeout", value=600.0),  # samples go to the core directly: no input topic
             ],
         )
         g = np.zeros(3)

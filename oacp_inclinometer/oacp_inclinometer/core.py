@@ -24,6 +24,12 @@ Filters (angles in rad; channels X = a_y/g, Y = a_x/g, Z = a_z/g, see :mod:`oacp
 * ``kalman`` (gyro): the same filter with the gyro Euler rates (roll' = ωx + sinφ·tanθ·ωy + cosφ·tanθ·ωz,
   pitch' = cosφ·ωy − sinφ·ωz, at the LP angles) as input and the LP angle as measurement.
 
+Mounting (``mount_rpy_deg``): the sensor may sit in any orientation in the inclinometer's reference frame; acc and
+gyro are rotated into that frame first, and every angle is the reference frame's.  Range, in any mounting:
+``tilt_formula='atan2'`` roll ±180°, pitch ±90°; ``'single_axis'`` (the thesis' arcsin/arccos per axis) ±90° per
+axis; the ``kalman`` filter's Euler rates are singular at pitch ±90° of the reference frame.  A LUT calibration is
+recorded through the same mounting (its keys are reference-frame channels).
+
 Skipped samples (counted in :attr:`Inclinometer.counters`): non-finite acceleration / gyro / stamp,
 | |a| − 1 g | > ``acc_norm_tolerance``, a stamp not later than the last accepted one.  A gap longer than
 ``max_gap`` resets the filter states (the adaptive thresholds are kept).
@@ -31,9 +37,12 @@ Skipped samples (counted in :attr:`Inclinometer.counters`): non-finite accelerat
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
+
+from imu_driver.common.quaternion import quat_from_rpy, quat_to_matrix
 
 from nmni_fusion.kernels import KF_FORMS, kalman_batch_kernel
 
@@ -114,6 +123,15 @@ class _Kalman2:
         return out
 
 
+def mount_matrix(rpy_deg) -> np.ndarray | None:
+    """Rotation matrix of the sensor frame in the reference frame (``v_ref = R v_sensor``) for ``mount_rpy_deg``;
+    None for the identity (the samples are then used as they are, unrounded)."""
+    r, p, y = (math.radians(float(v)) for v in rpy_deg)
+    if r == 0.0 and p == 0.0 and y == 0.0:
+        return None
+    return quat_to_matrix(quat_from_rpy(r, p, y))
+
+
 class Inclinometer:
     """See the module docstring.  ``calibration`` brings the LUT and the temperature model."""
 
@@ -130,6 +148,7 @@ class Inclinometer:
         if overrides:
             p = p.replace(**overrides)
         self.params = p
+        self._mount = mount_matrix(p.mount_rpy_deg)
         self.calibration = calibration
         self.lut: Lut | None = calibration.lut if calibration is not None else None
         self.temp_model: TemperatureModel = calibration.temperature if calibration is not None else TemperatureModel()
@@ -168,6 +187,7 @@ class Inclinometer:
         if params.oacp_dy_th != old.oacp_dy_th:
             self.th[1] = params.oacp_dy_th * MG
         self.params = params
+        self._mount = mount_matrix(params.mount_rpy_deg)
 
     @property
     def thresholds_mg(self) -> tuple[float, float]:
@@ -218,8 +238,12 @@ class Inclinometer:
         (NaN = no new reading), ``gyr`` (N,3) rad/s or None (no Kalman output)."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
         n = t.size
-        ch_raw = channels_from_acc(np.asarray(acc, dtype=float).reshape(n, 3), self.params.gravity)
+        a = np.asarray(acc, dtype=float).reshape(n, 3)
         g = None if gyr is None else np.asarray(gyr, dtype=float).reshape(n, 3)
+        if self._mount is not None:  # sensor frame -> the inclinometer's reference frame
+            a = a @ self._mount.T
+            g = None if g is None else g @ self._mount.T
+        ch_raw = channels_from_acc(a, self.params.gravity)
         temp = np.full(n, np.nan) if temperature is None else np.atleast_1d(np.asarray(temperature, float))
         names = [f for f in FILTERS if f != "kalman" or g is not None]
         res = InclinometerResult(

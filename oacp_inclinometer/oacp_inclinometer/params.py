@@ -135,6 +135,16 @@ class InputParams(ParamSpec):
         0.8, "skip a sample whose | |a| − 1 g | exceeds this", unit="g", min=0.0, max=100.0
     )
     max_gap: float = param(1.0, "a stamp gap larger than this resets the filters", unit="s", min=0.0, max=1e6)
+    mount_rpy_deg: tuple = param(
+        [0.0, 0.0, 0.0],
+        "orientation of the sensor in the inclinometer's reference frame (roll, pitch, yaw, ZYX): "
+        "acceleration and gyro are rotated into the reference frame before every filter, and roll and "
+        "pitch are the reference frame's (e.g. mounted on end, x up: [0, -90, 0]); any mounting",
+        unit="deg",
+        min=-360.0,
+        max=360.0,
+        length=3,
+    )
 
 
 @dataclass(frozen=True)

@@ -145,13 +145,24 @@ def quat_from_rpy(roll, pitch, yaw) -> np.ndarray:
     )
 
 
+#: |sin(pitch)| from which a rotation is taken as gimbal-locked (pitch ±90°): roll and yaw are then one angle
+GIMBAL_LOCK_SIN = 1.0 - 1e-12
+
+
 def quat_to_rpy(q) -> np.ndarray:
-    """Roll, pitch, yaw (rad) as ``(..., 3)``; pitch is clipped to ±90° at gimbal lock."""
+    """Roll, pitch, yaw (rad) as ``(..., 3)``.  At gimbal lock (pitch ±90°, where only roll ∓ yaw is defined) the
+    angle is given as roll with yaw 0, so that ``quat_from_rpy`` of the result is the same rotation."""
     q = quat_normalize(q)
     w, x, y, z = np.moveaxis(q, -1, 0)
+    sp = 2 * (w * y - z * x)
     roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    pitch = np.arcsin(np.clip(2 * (w * y - z * x), -1.0, 1.0))
+    pitch = np.arcsin(np.clip(sp, -1.0, 1.0))
     yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    lock = np.abs(sp) >= GIMBAL_LOCK_SIN
+    if np.any(lock):
+        r_lock = np.angle(np.exp(2j * np.arctan2(x, w)))  # 2·atan2(x, w), wrapped to (−π, π]
+        roll = np.where(lock, r_lock, roll)
+        yaw = np.where(lock, 0.0, yaw)
     return np.stack([roll, pitch, yaw], axis=-1)
 
 
@@ -306,14 +317,18 @@ def quat_mul_scalar(
 
 
 def quat_to_rpy_scalar(w: float, x: float, y: float, z: float) -> tuple[float, float, float]:
-    """Roll, pitch, yaw (rad) of one quaternion given as floats (= :func:`quat_to_rpy`: normalised first,
-    pitch clipped to ±90° at gimbal lock); raises ``ValueError`` for a zero-norm or non-finite quaternion."""
+    """Roll, pitch, yaw (rad) of one quaternion given as floats (= :func:`quat_to_rpy`: normalised first, roll
+    with yaw 0 at gimbal lock); raises ``ValueError`` for a zero-norm or non-finite quaternion."""
     n = _math.sqrt(w * w + x * x + y * y + z * z)
     if not (n > 0.0 and _math.isfinite(n)):
         raise ValueError("cannot normalise a zero-norm or non-finite quaternion")
     w, x, y, z = w / n, x / n, y / n, z / n
+    sp = 2 * (w * y - z * x)
+    pitch = _math.asin(min(1.0, max(-1.0, sp)))
+    if abs(sp) >= GIMBAL_LOCK_SIN:
+        r = 2.0 * _math.atan2(x, w)
+        return _math.atan2(_math.sin(r), _math.cos(r)), pitch, 0.0
     roll = _math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    pitch = _math.asin(min(1.0, max(-1.0, 2 * (w * y - z * x))))
     yaw = _math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
     return roll, pitch, yaw
 
