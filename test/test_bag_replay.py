@@ -114,6 +114,7 @@ def _generator():
     return mod
 
 
+@pytest.mark.slow
 def test_bags_regenerate_to_the_same_decoded_content():
     r = subprocess.run(
         [sys.executable, str(BAGS / "generate_bags.py"), "--check"], capture_output=True, text=True, timeout=300

@@ -144,6 +144,7 @@ def _suite_bringup(tmp_path, overlay: str | None):
     return out, msgs, (w0, w1), r.stdout + r.stderr
 
 
+@pytest.mark.slow
 def test_suite_bringup_records_the_middleware_publish_time(tmp_path):
     """Inside suite-bringup (rclpy's EventsExecutor) the recorder writes the middleware's publish time: with the
     recorder on the system clock, log time - publish time is the publish -> receive latency, positive and small,
@@ -160,6 +161,7 @@ def test_suite_bringup_records_the_middleware_publish_time(tmp_path):
     print(f"publish -> log latency: median {np.median(lat) * 1e3:.2f} ms, max {lat.max() * 1e3:.2f} ms, n={lat.size}")
 
 
+@pytest.mark.slow
 def test_suite_bringup_default_bag_logs_sim_time_and_publishes_system_time(tmp_path):
     """suite-bringup's own configuration (every node on the bench's sim time) is ros2 bag record --use-sim-time:
     log time = sim time at receipt, publish time = the publisher's system clock (rosbag2 records send_timestamp

@@ -22,6 +22,7 @@ def _need():
         pytest.skip("console scripts not installed (scripts/setup.sh)")
 
 
+@pytest.mark.slow
 def test_bringup_duration_records_a_bag_that_replays(tmp_path):
     _need()
     out = tmp_path / "run"
@@ -47,6 +48,7 @@ def test_bringup_duration_records_a_bag_that_replays(tmp_path):
     assert rr.returncode == 0 and "imu/data_raw" in rr.stdout, rr.stderr
 
 
+@pytest.mark.slow
 def test_bringup_ctrl_c_finalises(tmp_path):
     _need()
     out = tmp_path / "run"

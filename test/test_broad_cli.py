@@ -21,6 +21,7 @@ pytestmark = pytest.mark.skipif(
 )
 
 
+@pytest.mark.slow
 def test_broad_cli_two_trials_exact_json_with_peers(tmp_path):
     out = tmp_path / "broad.json"
     exe = os.path.join(os.path.dirname(sys.executable), "ptu-bench")

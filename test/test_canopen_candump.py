@@ -1,5 +1,6 @@
 """The candump reference recording (bags/can/cia410_reference.log) replays through the reader exactly."""
 
+import pytest
 import json
 from pathlib import Path
 
@@ -32,6 +33,7 @@ def test_shipped_log_is_candump_format_and_replays_to_the_recorded_inclinations(
     assert counts["malformed"] == 0 and counts["unknown_cob_id"] == 0
 
 
+@pytest.mark.slow
 def test_regenerated_recording_replays_identically(tmp_path):
     out = tmp_path / "ref.log"
     ref = record_reference(str(out), samples=60, resolution=1)

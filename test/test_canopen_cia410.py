@@ -142,6 +142,7 @@ def test_value_semantics_per_0x6011_to_0x6014():
 
 
 # ---- round trip -----------------------------------------------------------------------------------------
+@pytest.mark.slow
 @pytest.mark.parametrize("resolution", [1, 10, 100, 1000])
 def test_round_trip_exact_to_one_step(rig, resolution):
     r = rig()
@@ -187,6 +188,7 @@ def test_preset_offset_inversion_by_sdo_and_in_tpdo(rig):
         sdo[0x6000].raw = 5  # not a CiA 410 resolution
 
 
+@pytest.mark.slow
 def test_sdo_changes_take_effect_in_the_pdo_stream(rig):
     r = rig()
     r.start_device(sample=(12.34, 1.0))
@@ -417,6 +419,7 @@ def test_reader_against_a_device_built_from_a_vendor_eds(rig):
         r.reader.node.sdo[0x6000].raw = 3
 
 
+@pytest.mark.slow
 def test_our_device_answers_a_plain_cia410_client(rig):
     r = rig(node_id=9)
     r.start_device(sample=(-1.5, 2.25))
@@ -565,6 +568,7 @@ def level_within(r, level, text, timeout=2.0):
     return r.reader.status()
 
 
+@pytest.mark.slow
 def test_out_of_range_and_saturated_slopes_are_dropped_counted_and_reported(rig):
     r = rig()
     r.start_device(sample=(1.0, 2.0))
@@ -597,6 +601,7 @@ def test_out_of_range_and_saturated_slopes_are_dropped_counted_and_reported(rig)
     assert r.reader.status()[0] == ERROR and "out of range" in r.reader.status()[1]
 
 
+@pytest.mark.slow
 def test_tpdo_disabled_or_synchronous_without_sync_is_reported_while_the_heartbeat_lives(rig):
     r = rig()
     r.start_device(sample=(1.0, 2.0))
@@ -628,6 +633,7 @@ def test_tpdo_disabled_or_synchronous_without_sync_is_reported_while_the_heartbe
     assert len(r.samples) > n
 
 
+@pytest.mark.slow
 def test_foreign_nmt_stop_is_undone_after_the_delay(rig):
     r = rig()
     r.start_device(sample=(1.0, 2.0))
@@ -757,6 +763,7 @@ def test_emcy_flood_does_not_stall_tpdo_reception(rig):
     assert len(r.reader.node.emcy.log) <= 65  # canopen's EMCY log kept bounded
 
 
+@pytest.mark.slow
 def test_device_time_stamp_crosses_the_bus_in_0x1013(rig):
     """device_time_stamp: the reader maps 0x1013 (CiA 301 high-resolution time stamp) into TPDO1 by SDO and
     hands over the device's sample time, which unwraps to the full stamp from either side of the reader's

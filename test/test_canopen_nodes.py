@@ -120,6 +120,7 @@ def _stop(p):
     return out, err
 
 
+@pytest.mark.slow
 def test_cross_process_device_restart_and_recovery():
     from imu_driver.canbus import unixhub as can_unixhub  # noqa: F401 - registers the interface
     from imu_driver.canbus.reader import ERROR, OK, CanopenReaderParams, Cia410Reader
@@ -208,6 +209,7 @@ def test_device_cli_bad_input_one_line():
     assert r.returncode == 2 and "cannot read EDS" in r.stderr and "Traceback" not in r.stderr
 
 
+@pytest.mark.slow
 def test_bringup_routes_channel_a_through_canopen():
     from ptu_reference.bringup import run as B
 

@@ -22,6 +22,7 @@ def entry_points(pkg: str) -> list[str]:
     raise AssertionError(f"{pkg}/setup.py has no ENTRY_POINTS list")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("mode", ["plain", "symlink"])
 def test_colcon_build(tmp_path, mode):
     """As the README writes it: ``colcon build`` and ``colcon build --symlink-install`` (the latter needs

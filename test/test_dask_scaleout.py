@@ -47,6 +47,7 @@ def _same_json(a, b, tol=1e-12):
         assert a == b
 
 
+@pytest.mark.slow
 def test_ptu_bench_broad_and_tune_dask_equal_local(tmp_path, scheduler, capsys):
     from ptu_reference.evaluation.cli import main
 
@@ -67,6 +68,7 @@ def test_ptu_bench_broad_and_tune_dask_equal_local(tmp_path, scheduler, capsys):
     capsys.readouterr()
 
 
+@pytest.mark.slow
 def test_imu_replay_folder_default_local_cluster_equals_local(tmp_path, capsys):
     from imu_driver.bags.replay import main
 
@@ -114,6 +116,7 @@ def test_fieldlog_analyze_dask_equals_local(tmp_path, scheduler, capsys):
     capsys.readouterr()
 
 
+@pytest.mark.slow
 def test_unreachable_scheduler_is_one_line_error(tmp_path, capsys):
     from ptu_reference.evaluation.cli import main as bench
     from redundancy_monitor.cli import main as fieldlog

@@ -101,6 +101,7 @@ def runs():
     return {s: _run(s) for s in ("emulated", "sim")}
 
 
+@pytest.mark.slow
 def test_driver_graph_runs_the_driver_nodes(runs):
     names = runs["emulated"][1]
     assert "/lsm9ds1" in names and "/channel_a/lis2dw12" in names and "/channel_b/lis2dw12" in names

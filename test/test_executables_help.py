@@ -2,6 +2,7 @@
 before anything starts (ptu-sim-bench used to publish /clock and play a 60 s profile); an unknown flag is one
 line and exit 2."""
 
+import pytest
 import ast
 import subprocess
 import sys
@@ -64,6 +65,7 @@ def _run_all(args, only=None):
     return out
 
 
+@pytest.mark.slow
 def test_every_executable_answers_help_with_its_parameters():
     res = _run_all(["--help"])
     nodes = _node_classes()
@@ -82,6 +84,7 @@ def test_every_executable_answers_help_with_its_parameters():
     assert "  nmni.alpha = 0.99 " in res["imu-complementary-filter"][1]  # the suite's own names prefixed
 
 
+@pytest.mark.slow
 def test_node_executables_refuse_unknown_flags_in_one_line():
     nodes = _node_classes()
     res = _run_all(["--bogus-flag"], only=set(nodes))

@@ -133,6 +133,7 @@ def _rest(t0, n, rng, noise=0.002):
     return [_imu(t0 + i / RATE, rng.normal(0, noise, 3)) for i in range(n)]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("algorithm,value", [("madgwick", 1e30), ("mahony", 1e30), ("kalman", 1e4)])
 def test_fusion_implausible_gyro_never_enters_the_filter(algorithm, value):
     """Item 3: five gyro samples at 1e30 / 1e4 rad/s (finite) at rest: rejected, counted, WARN naming them,
@@ -164,6 +165,7 @@ def test_fusion_implausible_gyro_never_enters_the_filter(algorithm, value):
             h.close()
 
 
+@pytest.mark.slow
 def test_fusion_small_step_back_drops_one_sample_and_keeps_yaw():
     """Item 5: one stamp 5 ms out of order is dropped and counted (yaw kept at 90°); a real time jump back
     (> max_gap, a bag loop) still resets."""
@@ -195,6 +197,7 @@ def test_fusion_small_step_back_drops_one_sample_and_keeps_yaw():
             h.close()
 
 
+@pytest.mark.slow
 def test_fusion_zero_stamps_fall_back_to_receive_time():
     """Item 6: a driver that never sets stamps: the gyro is still integrated (Δt from receive times), WARN
     names it, counted; stamps back -> OK."""
@@ -278,6 +281,7 @@ def _pairs(t0, n, a=(0.1, -0.05), b=None):
     return out
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("a,b", [((1e308, 1e308), (1e308, 1e308)), ((1e30, 0.1), None)], ids=["both_1e308", "one_1e30"])
 def test_monitor_implausible_channel_values_never_reach_the_vote(a, b):
     """Item 1: both channels at 1e308 (or one at 1e30): nothing absurd is voted, the delay estimator stays
@@ -310,6 +314,7 @@ def test_monitor_implausible_channel_values_never_reach_the_vote(a, b):
             h.close()
 
 
+@pytest.mark.slow
 def test_monitor_is_stale_until_both_channels_deliver():
     """Item 2: with no channel data (miswired topics) the monitor is STALE from the start, naming the topics;
     one channel is not enough; OK once both deliver.  The same topic twice is refused at start-up."""
@@ -343,6 +348,7 @@ def _both(t0, n, zero=False):
     return out
 
 
+@pytest.mark.slow
 def test_monitor_stamps_jumping_back_or_zero_are_followed_not_dropped():
     """Issue 27 item 3: after a 30 s jump back of both channels' stamps the monitor re-bases its time (WARN
     naming the jump, counted) and votes every pair, never STALE while data arrives; all-zero stamps use the
@@ -385,6 +391,7 @@ def test_monitor_stamps_jumping_back_or_zero_are_followed_not_dropped():
             h.close()
 
 
+@pytest.mark.slow
 def test_monitor_sim_time_without_clock_reports_missing_input_on_the_wall_clock():
     """Issue 27 item 4: use_sim_time:=true and no /clock: 2 s after both inputs stop the monitor is STALE
     (wall-clock watchdog), not OK 'channels agree'; data again -> OK."""
@@ -436,6 +443,7 @@ def _write_cal(path, temperature):
     save(str(path), Calibration(temperature=temperature, source="fault matrix"))
 
 
+@pytest.mark.slow
 def test_inclinometer_implausible_temperature_is_not_used(tmp_path):
     """Item 9: 500 °C and 1e30 °C readings are rejected (counted, WARN naming them) and never used for the
     temperature compensation: the output stays on the truth; OK after the hold."""
@@ -467,6 +475,7 @@ def test_inclinometer_implausible_temperature_is_not_used(tmp_path):
             h.close()
 
 
+@pytest.mark.slow
 def test_inclinometer_skipping_raises_the_level_and_zero_stamps_fall_back(tmp_path):
     """Item 7: a calibrated node that skips every sample (stamps jumped back, then implausible acc) is WARN
     naming why; item 6: all-zero stamps use the node clock (WARN) and every sample is published."""
@@ -566,6 +575,7 @@ def test_calibration_content_is_checked_not_just_the_crc(tmp_path, case):
 
 
 # ---- visibility: use_sim_time without /clock (item 10) ----------------------------------------------------------
+@pytest.mark.slow
 @pytest.mark.parametrize("which", ["fusion", "inclinometer", "monitor"])
 def test_sim_time_without_clock_still_reports_and_warns(which):
     """Item 10: with use_sim_time:=true and no /clock every node still publishes /diagnostics on a wall-clock
@@ -587,6 +597,7 @@ def test_sim_time_without_clock_still_reports_and_warns(which):
             h.close()
 
 
+@pytest.mark.slow
 def test_inclinometer_sim_time_without_clock_reports_stopped_input_on_the_wall_clock(tmp_path):
     """Issue 27 item 4: use_sim_time:=true, no /clock: when the input stops the inclinometer WARNs 'input
     stale' within 2 s of wall time (its node clock stands still); input again -> the WARN ends."""
@@ -611,6 +622,7 @@ def test_inclinometer_sim_time_without_clock_reports_stopped_input_on_the_wall_c
 
 
 # ---- cold start (item 12) ---------------------------------------------------------------------------------------
+@pytest.mark.slow
 @pytest.mark.parametrize("which", ["fusion", "inclinometer"])
 def test_cold_start_loses_no_sample(tmp_path, which):
     """Item 12: with an EMPTY numba cache the node serves from the kernels' pure-Python form while the compiled
@@ -769,6 +781,7 @@ def test_bag_zeroed_block_is_corruption_and_truncation_is_not(tmp_path):
     assert 0.5 * n < info.messages < n
 
 
+@pytest.mark.slow
 def test_sigkill_loss_within_flush_period(tmp_path):
     """A SIGKILLed writer (no summary, no metadata.yaml): the bag reads as 'not finalised' (not corrupt, not
     truncated: whole chunks are flushed) and loses at most one flush period (+ one message interval and the
@@ -867,6 +880,7 @@ def test_bringup_validates_the_whole_config_before_starting(tmp_path, case, expe
         (["redundancy-monitor", "--ros-args", "-p", "channel_a_topic:=bad topic name!"], "invalid topic name"),
     ],
 )
+@pytest.mark.slow
 def test_cli_errors_are_one_line(tmp_path, argv, expect):
     """Each of these printed a traceback: now one line naming the problem, non-zero exit."""
     import os

@@ -158,6 +158,7 @@ def rig(capfd):
     assert "Traceback" not in err, err
 
 
+@pytest.mark.slow
 def test_canopen_saturated_tpdo_is_dropped_not_published(rig):
     """Item 5: a TPDO1 with raw +32767/-32768 (327.67 deg at 0.01 deg): dropped, counted, WARN naming it;
     nothing beyond +-180 deg on the output; OK again after the hold."""
@@ -174,6 +175,7 @@ def test_canopen_saturated_tpdo_is_dropped_not_published(rig):
     r.wait_level("OK", f"receiving from node {NODE_ID}", since=time.monotonic(), timeout=3.0)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("how", ["disabled", "sync_without_producer"])
 def test_canopen_tpdo_silent_while_heartbeat_alive(rig, how):
     """Item 6: TPDO1 disabled (0x1800:01 bit 31) or switched to SYNC transmission with no SYNC producer, the
@@ -199,6 +201,7 @@ def test_canopen_tpdo_silent_while_heartbeat_alive(rig, how):
     assert spin_until(r.ex, lambda: len(r.out) > n + 5, 3.0)
 
 
+@pytest.mark.slow
 def test_canopen_tpdo_silent_unseen_change_caught_by_the_rate_watch(rig):
     """Item 6, a change the reader cannot see on the bus (the device's own configuration): no TPDO1 for 10
     event-timer periods (at least 0.5 s) -> WARN, twice that -> ERROR; OK when TPDO1 resumes."""
@@ -214,6 +217,7 @@ def test_canopen_tpdo_silent_unseen_change_caught_by_the_rate_watch(rig):
     r.wait_level("OK", f"receiving from node {NODE_ID}", since=t_fix)
 
 
+@pytest.mark.slow
 def test_canopen_foreign_nmt_stop_is_undone_by_default(rig):
     """Item 7: a third-party NMT STOP (0x000 [02 0A]): WARN (not an SDO ERROR) at once, NMT start after the
     default 2 s, OK and data again."""
@@ -231,6 +235,7 @@ def test_canopen_foreign_nmt_stop_is_undone_by_default(rig):
     assert not any("no SDO response" in x.message for t, x in r.diags if t >= t_fault)
 
 
+@pytest.mark.slow
 def test_canopen_foreign_nmt_stop_respected_on_request(rig):
     """Item 7, ``respect_nmt_stop``: the stop is reported plainly (WARN) and left alone; OK when its master
     starts the node again."""
@@ -248,6 +253,7 @@ def test_canopen_foreign_nmt_stop_respected_on_request(rig):
     r.wait_level("OK", f"receiving from node {NODE_ID}", since=t_fix)
 
 
+@pytest.mark.slow
 def test_canopen_foreign_resolution_write_never_scales_wrong(rig):
     """Item 8: another master writes 0x6000 = 1000: WARN naming the mismatch within 2 s; the output follows the
     device's resolution (1 deg steps), never 100x too small; OK when 0x6000 is back at the configured 10."""
@@ -268,6 +274,7 @@ def test_canopen_foreign_resolution_write_never_scales_wrong(rig):
     assert spin_until(r.ex, lambda: r.outputs_deg()[-1] == pytest.approx(TRUTH), 3.0)
 
 
+@pytest.mark.slow
 def test_canopen_emcy_flood_does_not_stall_reception(rig):
     """Minor: 3 000 EMCY frames back to back: all counted, ERROR with the code, TPDO1 output goes on (no gap of
     the 1.3 s kind); the error-reset EMCY clears it."""

@@ -132,6 +132,7 @@ def _bad_key(which):
 
 
 # ---- truth that is finite but not an orientation --------------------------------------------------------------
+@pytest.mark.slow
 @pytest.mark.parametrize("which", ["lsm9ds1", "lis2dw12", "sim"])
 def test_absurd_truth_orientation_is_rejected_not_fatal(which):
     """Item 11: one finite truth orientation w = x = 1e300 (before: ValueError 'cannot normalise', the node
@@ -161,6 +162,7 @@ def test_absurd_truth_orientation_is_rejected_not_fatal(which):
 
 
 # ---- truth stamps jumping back -----------------------------------------------------------------------------------
+@pytest.mark.slow
 @pytest.mark.parametrize("which", ["lsm9ds1", "lis2dw12", "sim"])
 def test_truth_jump_back_restarts_sampling(which):
     """Item 12: the truth restarts 8 s earlier (bench or bag restart).  Before: nothing published until the
@@ -334,6 +336,7 @@ def test_mag_calibration_of_a_sensor_that_never_moved_is_refused(tmp_path):
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_calibrate_mag_service_at_rest_is_refused_and_a_tumble_passes(tmp_path):
     """Item 14 (service): start, 1 s at rest, stop (before: 'coverage 93% applied').  Refused, nothing applied;
     a rotation about one axis only is refused too; a tumble through all orientations is accepted."""
@@ -391,6 +394,7 @@ def test_calibrate_topic_of_the_wrong_type_is_one_line(tmp_path, kind, topic, ty
 
 
 # ---- duplicate node names ----------------------------------------------------------------------------------------
+@pytest.mark.slow
 @pytest.mark.parametrize("which", ["nmni_fusion", "lsm9ds1_sim"])
 def test_duplicate_node_name_is_reported(which):
     """Item 17: two nodes with the same fully qualified name side by side (two contexts = two processes;

@@ -99,6 +99,7 @@ async def _collect(url, wanted, seconds):
     reason="known: an inclinometer WARN in the first seconds of the run at a requested 2x real time (start-up transient, not diagnosed)",
     strict=False,
 )
+@pytest.mark.slow
 def test_first_run_is_healthy_and_served_live():
     pytest.importorskip("websockets")
     exe = Path(sys.executable).with_name("suite-bringup")

@@ -169,6 +169,7 @@ async def _session(port, want, seconds, *, abort_after=None):
     return got, channels
 
 
+@pytest.mark.slow
 def test_channels_and_decoded_messages(graph):
     assert BridgeParams().host == "127.0.0.1" and graph.bridge.url.startswith("ws://127.0.0.1:")
     got, channels = asyncio.run(_session(graph.bridge.port, WANTED, 25.0))
@@ -212,6 +213,7 @@ def test_channels_and_decoded_messages(graph):
     assert "ptu" in frames and frames["ptu"].rotation.w == pytest.approx(1.0)
 
 
+@pytest.mark.slow
 def test_nonfinite_never_sent_and_client_abort_survived(graph):
     before = graph.bridge.counts["rejected_nonfinite"]
     graph.bad.set()

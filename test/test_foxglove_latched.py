@@ -60,6 +60,7 @@ def _static_tf(stamp_ns):
     return tf2_msgs.TFMessage(transforms=[t])
 
 
+@pytest.mark.slow
 def test_late_client_gets_tf_static():
     with ros_context() as ctx:
         pubn = rclpy.create_node("static_pub", context=ctx)

@@ -370,6 +370,7 @@ def test_canopen_link_lost_while_active_goes_to_error_processing():
 
 
 # ---- suite lifecycle (the lifecycle_msgs services, as ros2 lifecycle) -------------------------------------
+@pytest.mark.slow
 def test_suite_lifecycle_command_drives_a_driver_node(capsys):
     from imu_driver.tools.suite_cli import main as suite
     import os

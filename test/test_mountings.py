@@ -42,6 +42,7 @@ def _incl(kw, trial, mode="6d"):
     return R.metrics(q, trial, mode)["inclination_rmse_deg"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name, kw", INVARIANT)
 def test_frame_invariant_filters_same_error_in_every_axis_mounting(base, name, kw):
     errs = [_incl(kw, R.mount(base, qm)) for qm in R.axis_mountings()]

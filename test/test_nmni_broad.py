@@ -34,6 +34,7 @@ def _mean(trials, mode="6d", **kw):
     return broad.mean_metrics(res)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("beta", [0.04, 0.40])
 def test_nmni_madgwick_beats_plain_madgwick_6d(trials, beta):
     plain = _mean(trials, algorithm="madgwick", nmni=False, beta=beta)
@@ -78,6 +79,7 @@ def _peers_on_all_trials(trials):
     return peers
 
 
+@pytest.mark.slow
 def test_issue15_goals_against_vqf_in_the_same_run(trials):
     """The shipped defaults with BROAD's sensor profile (nmni_fusion.profiles) against VQF 2.1.2 on the same trials (the defaults were chosen by cross-validation,
     bench_smoother_cv.py): causal 6D total and inclination <= 0.9 x VQF and rest drift <= 0.02 deg/min, causal 9D
@@ -95,6 +97,7 @@ def test_issue15_goals_against_vqf_in_the_same_run(trials):
     assert m9["total_rmse_deg"] <= 0.9 * v9["total_rmse_deg"], (m9, v9)
 
 
+@pytest.mark.slow
 def test_issue15_smoother_against_offline_vqf_overall_and_per_group(trials):
     """The offline smoother (nmni_madgwick_smoother, SmootherParams defaults chosen by cross-validation, with BROAD's
     sensor profile for its time alignment)
@@ -131,6 +134,7 @@ def test_issue15_smoother_against_offline_vqf_overall_and_per_group(trials):
         assert not bad, (mode, metric, bad)
 
 
+@pytest.mark.slow
 def test_issue15_no_group_more_than_10_percent_behind_vqf(trials):
     """The robustness rule of issue 15 for the shipped causal defaults: on every trials.json group, improved
     NMNI-Madgwick 6D and improved NMNI-Mahony / NMNI-Madgwick 9D total RMSE <= 1.10 x VQF's on the same trials

@@ -138,6 +138,7 @@ def test_bag_round_trip_matches_trial(short_bag):
     reason="known: the node runs its first sample before the rate is known (NMNI off for it) while the batch knows the rate; with the windows in seconds the two differ by ~1.5e-5 in q (bound 1e-6)",
     strict=False,
 )
+@pytest.mark.slow
 def test_replay_nmni_madgwick_6d_equals_batch(short_bag):
     trial, bag = short_bag
     t_ref, q_batch, _ = _batch_from_bag(bag, trial.rate, algorithm="madgwick", nmni=True, use_mag=False)
@@ -151,6 +152,7 @@ def test_replay_nmni_madgwick_6d_equals_batch(short_bag):
     reason="known: the node runs its first sample before the rate is known (NMNI off for it) while the batch knows the rate; with the windows in seconds the two differ by ~1.5e-5 in q (bound 1e-6)",
     strict=False,
 )
+@pytest.mark.slow
 def test_replay_nmni_mahony_9d_equals_batch(short_bag):
     """9D: the bag holds imu/mag before imu/data_raw for each stamp, so the node fuses the same pairs."""
     trial, bag = short_bag

@@ -39,6 +39,7 @@ def _trials():
     return broad.load_trials(DATA)
 
 
+@pytest.mark.slow
 def test_cli_smoke_run_writes_the_table_and_json(tmp_path, capsys):
     _need_vqf()
     from ptu_reference.evaluation.cli import main

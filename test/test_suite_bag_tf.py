@@ -42,6 +42,7 @@ def _ns(stamp):
     return stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
+@pytest.mark.slow
 def test_bag_has_static_mounts_and_a_moving_frame(suite_bag):
     static = [tr for _tp, _t, m in read_messages(suite_bag, topics=["/tf_static"]) for tr in m.transforms]
     mounts = {

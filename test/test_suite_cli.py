@@ -107,6 +107,7 @@ def test_topics_lists_types_publishers_subscribers(graph, capsys):
     assert "diagnostic_msgs/msg/DiagnosticStatus" in blocks["/monitor/counters"]
 
 
+@pytest.mark.slow
 def test_echo_once_yaml_and_field(graph, capsys):
     rc, out, err = run(capsys, "echo", "/imu/rpy", "--once")
     assert rc == 0, err
@@ -122,6 +123,7 @@ def test_echo_once_yaml_and_field(graph, capsys):
     assert rc == 1 and "has no field 'no_such'" in err
 
 
+@pytest.mark.slow
 def test_hz_reports_the_rate(graph, capsys):
     rc, out, _ = run(capsys, "hz", "/imu/data", "--duration", "2.2")
     assert rc == 0
@@ -133,6 +135,7 @@ def test_hz_reports_the_rate(graph, capsys):
     assert float(m[0]) <= 1.0 / rates[-1] <= float(m[1]) and int(m[3]) > 10
 
 
+@pytest.mark.slow
 def test_param_list_get_set_and_refusals(graph, capsys):
     rc, out, _ = run(capsys, "param", "list", "/nmni_madgwick")
     assert rc == 0 and "  beta" in out.splitlines() and "  algorithm" in out.splitlines()
@@ -152,6 +155,7 @@ def test_param_list_get_set_and_refusals(graph, capsys):
     assert rc == 0 and out.strip() == "Boolean value is: True"
 
 
+@pytest.mark.slow
 def test_unknown_node_topic_service_are_clear_errors(graph, capsys):
     t0 = time.monotonic()
     rc, _, err = suite_cli.main(["--timeout", "3", "param", "list", "/no_such_node"]), *capsys.readouterr()
@@ -164,6 +168,7 @@ def test_unknown_node_topic_service_are_clear_errors(graph, capsys):
     assert time.monotonic() - t0 < 30
 
 
+@pytest.mark.slow
 def test_call_trigger_and_refuse_other_types(graph, capsys):
     rc, out, _ = run(capsys, "call", "/monitor/reset")  # the monitor answers success=false unless latched ERROR
     assert rc == 1 and "success: false" in out and "nothing to reset: state is " in out
@@ -173,6 +178,7 @@ def test_call_trigger_and_refuse_other_types(graph, capsys):
     assert rc == 1 and "not std_srvs/srv/Trigger" in err
 
 
+@pytest.mark.slow
 def test_diag_table_has_every_node(graph, capsys):
     rc, out, _ = run(capsys, "diag", "--once", "--duration", "4", "--no-color", "--values")
     assert rc == 0
@@ -183,6 +189,7 @@ def test_diag_table_has_every_node(graph, capsys):
     assert rc == 0 and "nmni_madgwick" in out
 
 
+@pytest.mark.slow
 def test_console_script_with_domain_flag(graph):
     """The installed `suite` script, run with a wrong ROS_DOMAIN_ID but --domain set: it sees the graph."""
     exe = Path(sys.executable).with_name("suite")

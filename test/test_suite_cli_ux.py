@@ -100,6 +100,7 @@ def graph():
             g.close()
 
 
+@pytest.mark.slow
 def test_echo_latched_tf_static(graph):
     time.sleep(1.0)  # the only /tf_static message was published before the CLI existed
     r = suite("echo", "/tf_static", "--once", "--timeout", "10")
@@ -107,6 +108,7 @@ def test_echo_latched_tf_static(graph):
     assert "child_frame_id: imu_link" in r.stdout and "x: 0.25" in r.stdout
 
 
+@pytest.mark.slow
 def test_hz_sim_time_from_first_message_and_missing_clock(graph):
     graph.clock_on.clear()
     r = suite("--use-sim-time", "hz", "/rate_topic", "--duration", "4", "--timeout", "3")
@@ -124,6 +126,7 @@ def test_hz_sim_time_from_first_message_and_missing_clock(graph):
     assert abs(rates[0] - 20.0) < 3.0 and abs(rates[-1] - 20.0) < 3.0, rates  # not ~1 Hz from clock 0
 
 
+@pytest.mark.slow
 def test_topics_plain_list(graph):
     r = suite("topics", "--list", "--timeout", "3")
     assert r.returncode == 0, r.stderr
@@ -134,6 +137,7 @@ def test_topics_plain_list(graph):
     assert "/rate_topic [geometry_msgs/msg/Vector3Stamped]" in r.stdout.splitlines()
 
 
+@pytest.mark.slow
 def test_diag_into_a_pipe_is_plain_and_unclipped(graph):
     r = suite("diag", "--once", "--duration", "2", "-v", "--timeout", "5")
     assert r.returncode == 0, r.stderr
@@ -146,6 +150,7 @@ def test_diag_into_a_pipe_is_plain_and_unclipped(graph):
     assert r.returncode == 0 and sum(LONG_NAME in ln for ln in r.stdout.splitlines()) == 1, r.stdout
 
 
+@pytest.mark.slow
 def test_param_get_waits_for_a_node_that_appears_late():
     """The node appears 4.5 s after the CLI started (longer than the 3 s --timeout): found, because the wait
     lasts while discovery has not settled (bounded by 5 x --timeout)."""

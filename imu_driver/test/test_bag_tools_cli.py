@@ -102,6 +102,7 @@ def _one_line_error(proc):
     return lines[0]
 
 
+@pytest.mark.slow
 def test_record_replay_round_trip_and_sigterm(tmp_path):
     src = _source_bag(tmp_path / "src")
     out = tmp_path / "rec"
@@ -126,6 +127,7 @@ def test_record_replay_round_trip_and_sigterm(tmp_path):
     _assert_recorded(src, out, ["imu/data_raw", "imu/mag", "ptu/orientation"])
 
 
+@pytest.mark.slow
 def test_record_log_time_follows_the_replayed_clock(tmp_path):
     """imu-record next to imu-replay (another process): the log times are the receive times on the replayed
     /clock, not one stuck value."""
@@ -205,6 +207,7 @@ def test_offline_summary_of_truncated_bag(tmp_path):
     assert 0 < z["imu__data_raw__gyr"].shape[0] < 240
 
 
+@pytest.mark.slow
 def test_record_zstd_and_split_like_ros2_bag(tmp_path):
     """imu-record --compression zstd -d S: zstd chunks, <name>_N.mcap files, one metadata.yaml, every message."""
     import yaml

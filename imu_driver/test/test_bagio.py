@@ -173,6 +173,7 @@ def _assert_decoded_equals(mtype, raws, msgs):
             assert len(want) == count and got == want, (mtype, name, i)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("bag", ["static", "dynamic", "vibration"])
 def test_fast_decode_equals_rclpy_on_shipped_bags(bag):
     from rclpy.serialization import deserialize_message

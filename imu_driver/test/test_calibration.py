@@ -226,6 +226,7 @@ def test_cli_fails_with_one_line_not_a_traceback(tmp_path):
     assert len(r.stderr.strip().splitlines()) == 1 and r.stderr.startswith("imu-calibrate: error:")
 
 
+@pytest.mark.slow
 def test_cli_live_gyro_against_an_emulated_driver_node(tmp_path):
     """``imu-calibrate gyro --live`` (a separate process) reads a running driver node (emulated chip)."""
     exe = Path(sys.executable).parent / "imu-calibrate"

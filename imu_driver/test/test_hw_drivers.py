@@ -174,6 +174,7 @@ def test_torn_reads_without_bdu_never_with_bdu():
     assert np.all(np.isin(run(bdu=True, fifo=True), list(valid)))
 
 
+@pytest.mark.slow
 def test_fifo_loses_nothing_at_119hz_and_952hz_with_slow_polls():
     for odr, poll_ms in ((119.0, 100), (952.0, 25)):
         emu, d = _lsm(Lsm9ds1Params(odr_hz=odr, gyro_full_scale_dps=2000, acc_full_scale_g=4))
@@ -184,6 +185,7 @@ def test_fifo_loses_nothing_at_119hz_and_952hz_with_slow_polls():
         assert n >= odr * 4.9
 
 
+@pytest.mark.slow
 def test_timestamps_track_the_chip_clock_under_jitter():
     rng = np.random.default_rng(7)
     state = {"jit": 0}

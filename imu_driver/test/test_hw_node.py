@@ -110,6 +110,7 @@ def _arr(msgs, field):
     return np.array([[getattr(getattr(m, field), a) for a in "xyz"] for m in msgs])
 
 
+@pytest.mark.slow
 def test_same_topics_types_and_message_layout_as_the_simulated_nodes(run):
     names = run["names"]
     for t, typ in TOPICS.items():
@@ -186,6 +187,7 @@ def _level(node):
     return _level_int(node._status()[0][1])
 
 
+@pytest.mark.slow
 def test_faults_give_the_right_level_and_recover(run):
     hw = run["hw"]
     feed = _Feed(hw)
@@ -362,6 +364,7 @@ def test_bad_parameters(run):
         n.destroy_node()
 
 
+@pytest.mark.slow
 def test_accel_and_mag_calibration_services(run, tmp_path):
     """~/calibrate_accel_position (six calls, one per position) and ~/calibrate_mag (start, rotate, stop)
     recover the emulated chip's injected offset, gain and hard iron; motion and too little rotation are refused."""

@@ -1,6 +1,7 @@
 """imu_driver.common.numba_cache: a module's numba cache is dropped when a file whose compiled functions it uses
 changes (numba itself only watches the module's own file), and kept when nothing changed."""
 
+import pytest
 import os
 import subprocess
 import sys
@@ -41,6 +42,7 @@ def _write_dep(d, k):
     )
 
 
+@pytest.mark.slow
 def test_cache_follows_a_changed_dependency(tmp_path):
     (tmp_path / "main.py").write_text(MAIN)
     _write_dep(tmp_path, 1.0)

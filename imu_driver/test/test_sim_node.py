@@ -85,6 +85,7 @@ def run():
             n.destroy_node()
 
 
+@pytest.mark.slow
 def test_topic_names_and_types(run):
     names = run["names"]
     for t, typ in TOPICS.items():

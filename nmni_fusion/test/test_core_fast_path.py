@@ -19,6 +19,7 @@ _spec.loader.exec_module(_tc)
 RATE, rotating = _tc.RATE, _tc.rotating
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("algorithm", ALGORITHMS)
 @pytest.mark.parametrize("nine", [False, True])
 @pytest.mark.parametrize("frame", WORLD_FRAMES)

@@ -5,6 +5,7 @@ mag_clean_time, and the clean gain never slows a shorter mag_tau.
 A first-order heading loop driven by a constant yaw-rate error b settles at a lag of b·τ, which is what is measured
 (with the in-motion bias estimation off, so that b stays in the loop)."""
 
+import pytest
 import math
 
 import numpy as np
@@ -83,6 +84,7 @@ def test_clean_tau_never_slows_a_shorter_mag_tau():
     assert abs(_steady(lag, t, 100.0, 240.0) - want) < 0.15 * want
 
 
+@pytest.mark.slow
 def test_disturbance_holds_mag_tau_for_clean_time_then_returns_to_the_clean_gain():
     t, gyr, acc, mag, q = scene(magnet=True)
     f = OrientationFilter(**KW)

@@ -144,6 +144,7 @@ def _definition(gyr, acc, mag, a, kw, incl=None):
     "a,use_mag,incl",
     [(0.0, False, (0.0, 0.0, 0.0)), (0.5, False, None), (0.75, True, None), (0.5, False, (2.0, -1.0, 0.0))],
 )
+@pytest.mark.slow
 def test_smoother_equals_its_definition(a, use_mag, incl):
     gyr, acc, mag, _ = motion(n=4000, mag=use_mag)
     extra = {} if incl is None else dict(incl_tau=incl[0], incl_advance=incl[1], bias_tau=incl[2])

@@ -283,6 +283,7 @@ CASES += [
 ]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("algorithm, nmni, nine, kw", CASES)
 def test_batch_equals_per_sample_step(algorithm, nmni, nine, kw):
     gyr, acc, mag = _data()

@@ -44,6 +44,7 @@ def _node(ctx, port, **extra):
     return BenchNode("ptu_bench", context=ctx, parameter_overrides=over)
 
 
+@pytest.mark.slow
 def test_serial_source_plays_profile_through_emulator():
     with EmulatorServer(PtuModel(), mode="pty", baud=9600) as srv, ros_context() as ctx:
         node = _node(ctx, srv.path)

@@ -64,6 +64,7 @@ def test_default_config_is_valid_for_every_node():
         B.overrides_for(e, [f])  # no error
 
 
+@pytest.mark.slow
 def test_in_process_bringup_records_and_skips_missing_optional(tmp_path, monkeypatch):
     bogus = NodeEntry("ghost", "no_such_pkg.node:GhostNode", "no_such_pkg", "ghost", optional=True)
     monkeypatch.setattr(B, "SUITE_NODES", list(SUITE_NODES[:4]) + [bogus] + [SUITE_NODES[-1]])
@@ -129,6 +130,7 @@ def _one_line(r):
     return lines[0]
 
 
+@pytest.mark.slow
 def test_cli_bad_input_one_line(tmp_path):
     assert "allowed values" in _one_line(_cli("--profile", "warp"))
     assert "no such parameter file" in _one_line(_cli("--config", str(tmp_path / "none.yaml")))

@@ -65,6 +65,7 @@ def test_non_broad_hdf5_is_one_line_error(tmp_path):
     assert "not a readable BROAD HDF5" in line
 
 
+@pytest.mark.slow
 def test_unknown_algorithm_mode_and_option_are_one_line_errors(tmp_path):
     _write_synthetic(tmp_path / "01_s.hdf5")
     line = _one_line_error(_cli("broad", "--data", str(tmp_path), "--algos", "no_such_filter"))

@@ -141,6 +141,7 @@ def test_bad_report_names_and_table_conversion():
         assert r.returncode == 2 and r.stderr.count("\n") == 1 and "must end in .html or .md" in r.stderr
 
 
+@pytest.mark.slow
 def test_cli_plots_and_report_on_broad(tmp_path):
     from ptu_reference.evaluation.broad import default_data_dir
 

@@ -84,6 +84,7 @@ def test_wait_await_and_poll_with_deadline(emu):
     assert d.positions() == (round(5.0 * 3600 / 185.1428), 0)
 
 
+@pytest.mark.slow
 def test_resync_after_garbage_dropped_bytes_and_silence(emu):
     d = connect(emu, timeout=0.2)
     d.move_deg(pan=45.0, tilt=-10.0)

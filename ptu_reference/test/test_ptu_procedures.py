@@ -36,6 +36,7 @@ def bench(*args, timeout=240):
     return subprocess.run([os.path.join(BIN, "ptu-bench"), *args], capture_output=True, text=True, timeout=timeout)
 
 
+@pytest.mark.slow
 def test_lut_thesis_key_through_emulator_cli(emulator_cli, tmp_path):
     out = tmp_path / "cal.oacp"
     r = bench(
@@ -78,6 +79,7 @@ def test_lut_thesis_key_through_emulator_cli(emulator_cli, tmp_path):
     assert r2.returncode == 0 and "OK" in r2.stdout
 
 
+@pytest.mark.slow
 def test_lut_atan2_key_full_range_through_emulator_equals_sim():
     with EmulatorServer(PtuModel(time_scale=50.0), mode="pty") as srv:
         ptu = SerialPtu(srv.path).open()
@@ -148,6 +150,7 @@ def test_static_test_sim_and_emulator(tmp_path):
     assert rows["nmni_madgwick"]["pitch_err_deg"] < 0.3 and "| nmni_mahony |" in res.stdout
 
 
+@pytest.mark.slow
 def test_dynamic_test_through_paced_emulator():
     """9600-baud paced pty: polled positions as the reference, checked against the commanded trajectory."""
     proc = subprocess.Popen(
@@ -174,6 +177,7 @@ def test_dynamic_test_through_paced_emulator():
     assert sim["reference_check"]["max_abs_dev_deg"] <= sim["reference_check"]["resolution_deg"]
 
 
+@pytest.mark.slow
 def test_cli_errors_are_one_line(tmp_path):
     cases = [
         ("calibrate-lut", "--source", "serial", "-o", str(tmp_path / "x")),  # no --port

@@ -70,6 +70,7 @@ class HilSensor:
         self.node.destroy_node()
 
 
+@pytest.mark.slow
 def test_lut_with_a_topic_inclinometer():
     with EmulatorServer(PtuModel(time_scale=5.0), mode="pty") as srv, ros_context() as ctx:
         hil = HilSensor(
@@ -119,6 +120,7 @@ def test_lut_with_a_topic_inclinometer():
     )
 
 
+@pytest.mark.slow
 def test_static_with_a_topic_imu():
     with EmulatorServer(PtuModel(time_scale=5.0), mode="pty") as srv, ros_context() as ctx:
         hil = HilSensor(
@@ -144,6 +146,7 @@ def test_static_with_a_topic_imu():
     assert rows["nmni_mahony"]["pitch_err_deg"] < 1.0 and abs(r["pose_deg"]["tilt"] - 15.0) < RES
 
 
+@pytest.mark.slow
 def test_dynamic_with_a_topic_imu():
     """The polled reference is interpolated to the real IMU's stamps; the filters are scored against it."""
     from ptu_reference.ptu.procedures import dynamic_test

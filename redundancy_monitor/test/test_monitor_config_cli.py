@@ -67,6 +67,7 @@ def _one_line_error(capsys, argv):
     return err[0]
 
 
+@pytest.mark.slow
 def test_cli_generate_then_analyze_equals_on_the_fly(tmp_path, capsys):
     out = tmp_path / "log"
     assert main(["generate", "--out", str(out), "--days", "1,2", "--duration-s", "40", "--no-progress"]) == 0

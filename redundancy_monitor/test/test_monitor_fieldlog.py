@@ -65,6 +65,7 @@ def scenario(*faults, seed=11, duration=600.0):
 
 
 # ---- nominal 7 x 3 h --------------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_nominal_seven_days_no_escalation_and_plain_warnings_explained():
     totals = []
     bound = math.radians(CHANNEL_ERROR_BOUND_DEG)
