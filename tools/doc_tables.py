@@ -139,3 +139,69 @@ def thesis_summary(path: str) -> str:
         f"under its own conditions and numeric criteria; {differ} row(s) run under conditions that differ and "
         f"count as not agreeing. Row by row: [docs/thesis.md](docs/thesis.md)."
     )
+
+
+def _robustness(path: str) -> dict:
+    """A ``ptu-bench robustness --json`` file; a smoke run's figures mean nothing and are refused."""
+    doc = json.loads((ROOT / path).read_text())
+    if doc.get("settings", {}).get("smoke"):
+        raise ValueError(f"{path} is a --smoke run; write it with a full `ptu-bench robustness --json {path}`")
+    return doc
+
+
+def robustness_ratios(path: str, figure: str) -> str:
+    """The ratio-to-VQF table of one figure of the robustness matrix (one row per variant, one column per
+    condition; VQF's own figure in degrees) and one sentence naming the conditions where the improved variants
+    meet the goal (≤ 1.1 × VQF) and those where they do not."""
+    from ptu_reference.evaluation import robustness as R
+
+    m = _robustness(path)["figures"]
+    return R.ratio_table(m, figure) + "\n\n" + R.goal_sentence(m, figure)
+
+
+def robustness_run(path: str) -> str:
+    """How the robustness matrix was run (trials, seeds, VQF version, time) and what failed in it."""
+    doc = _robustness(path)
+    s, m = doc["settings"], doc["figures"]
+    runs = sum(m["runs"].values())
+    out = [
+        f"`{doc['benchmark']}`, written {doc['written']} on {doc['machine']['cpus']} CPUs, one process: "
+        f"{s['seconds']:.0f} s for {runs} condition runs × {len(m['variants'])} filters (VQF {s['vqf_version']} "
+        f"and {len(m['variants']) - 1} variants; 6D and 9D each). BROAD trials ({len(s['trials'])}): "
+        + ", ".join(f"`{t}`" for t in s["trials"])
+        + f"; mountings: {s['mountings']}; synthetic scenes: {s['scene_seconds']:g} s each, seeds "
+        + ", ".join(str(x) for x in s["seeds"])
+        + ". Trials per condition: "
+        + ", ".join(f"`{c}` {n}" for c, n in m["runs"].items())
+        + "."
+    ]
+    from ptu_reference.evaluation import robustness as R
+
+    bad = R.failure_lines(m)
+    skipped = s.get("skipped") or []
+    out.append("")
+    if bad or skipped:
+        out += [f"* {line}" for line in bad] + [f"* skipped {line}" for line in skipped]
+    else:
+        out.append("No output went non-finite or froze, no run raised and no trial was skipped.")
+    return "\n".join(out)
+
+
+def robustness_mounting_spread(path: str) -> str:
+    """Per filter: how much each figure changes over the axis-aligned mountings of one BROAD trial (max − min over
+    the mountings, worst trial)."""
+    m = _robustness(path)["figures"]
+    figs = m["metrics"]
+    rows = [
+        "| filter | " + " | ".join(f"{f} spread [°]" for f in figs) + " | worst trial (6d_incl, spread ≥ 0.05°) |",
+        "|---|" + "---:|" * len(figs) + "---|",
+    ]
+    for v in m["variants"]:
+        sp = m["mounting_spread"].get(v) or {}
+        if not sp:
+            continue
+        cells = [_fmt(sp[f]["deg"], ".3f") if sp.get(f) else "–" for f in figs]
+        worst = sp.get("6d_incl") or {}
+        shown = worst.get("trial") if (worst.get("deg") or 0.0) >= 0.05 else None  # no worst trial of a tie
+        rows.append(f"| `{v}` | " + " | ".join(cells) + f" | {shown or '–'} |")
+    return "\n".join(rows)

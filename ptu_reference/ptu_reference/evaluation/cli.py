@@ -250,9 +250,42 @@ def cmd_list(a) -> int:
     return 0
 
 
+def _json_safe(v):
+    """``v`` with every non-finite float as ``None`` (results files are strict JSON)."""
+    import math
+
+    if isinstance(v, dict):
+        return {k: _json_safe(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_json_safe(x) for x in v]
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    return v
+
+
+def robustness_document(matrix: dict, settings: dict) -> dict:
+    """The results file of ``ptu-bench robustness`` in the layout of the benchmarks' results files
+    (benchmarks/_results.py): benchmark, written (UTC), machine, settings, figures (= the matrix)."""
+    import datetime
+    import platform
+
+    return _json_safe(
+        {
+            "benchmark": "ptu-bench robustness",
+            "written": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+            "machine": {"cpus": os.cpu_count(), "python": platform.python_version(), "platform": platform.platform()},
+            "settings": settings,
+            "figures": matrix,
+        }
+    )
+
+
 def cmd_robustness(a) -> int:
-    """Every named variant against VQF over the robustness conditions (ptu_reference.evaluation.robustness)."""
+    """Every named variant against VQF over the robustness conditions (ptu_reference.evaluation.robustness).
+    Progress on stderr (one line per condition and variant); a run that raises is listed at once, recorded in the
+    JSON (``figures.errors``) and makes the exit status 2 after the tables and the JSON are written."""
     import time
+    from importlib.metadata import PackageNotFoundError, version
 
     from nmni_fusion.batch import VARIANTS
     from ptu_reference.evaluation import robustness as R
@@ -264,25 +297,66 @@ def cmd_robustness(a) -> int:
         if n not in known:
             raise CliError(f"unknown variant {n!r}; known: {', '.join(known)}")
     variants = [(n, kw) for n, kw, _, _ in VARIANTS if not names or n in names]
+    modes = _modes(a.mode)
+    try:
+        vqf_version = version("vqf")
+    except PackageNotFoundError:
+        raise CliError("robustness: vqf (the peer every figure is a ratio to) is not installed") from None
+
+    def log(line: str) -> None:
+        if not a.no_progress:
+            sys.stderr.write(f"robustness: {line}\n")
+            sys.stderr.flush()
+
     trials = []
     if not a.no_broad:
         list_trials(a.data)  # one-line error for a missing folder
-        trials = load_trials(a.data)
+        trials = load_trials(a.data, _csv(a.trials) or None)
+        if a.head:
+            trials = [t.head(a.head) for t in trials]
     t0 = time.perf_counter()
-    conds = R.conditions(trials, smoke=a.smoke)
-    doc = R.run_matrix(variants, conds, modes=_modes(a.mode))
-    doc["seconds"] = round(time.perf_counter() - t0, 1)
-    doc["smoke"] = bool(a.smoke)
+    skipped: list[str] = []
+    conds = R.conditions(trials, smoke=a.smoke, log=log, skipped=skipped)
+    doc = R.run_matrix(variants, conds, modes=modes, log=log)
+    seconds = round(time.perf_counter() - t0, 1)
+    used = [t.name for t in trials[: R.SMOKE["trials"]]] if a.smoke else [t.name for t in trials]
+    settings = {
+        "smoke": bool(a.smoke),
+        "trials": used,
+        "trial_head_s": min([h for h in (a.head, R.SMOKE["head_s"] if a.smoke else None) if h], default=None),
+        "broad_in_motion": dict(R.IN_MOTION),
+        "mountings": "3 (identity, first pitch ±90°, last of the 24)" if a.smoke else "the 24 axis-aligned ones",
+        "seeds": list(R.SEEDS[:1] if a.smoke else R.SEEDS),
+        "scene_seconds": R.SMOKE["scene_s"] if a.smoke else R.SCENE_SECONDS,
+        "scenes": R.SCENES,
+        "modes": modes,
+        "variants": {n: kw for n, kw in variants},
+        "vqf_version": vqf_version,
+        "skipped": skipped,
+        "seconds": seconds,
+    }
     for fig in R.FIGURES:
         print(R.ratio_table(doc, fig))
         print()
-    for c, fv in doc["failures"].items():
-        for v, bad in fv.items():
-            print(f"FAIL {c} {v}: {'; '.join(bad[:3])}" + (" ..." if len(bad) > 3 else ""))
-    print(f"{sum(len(t) for t in conds.values())} condition runs per variant, {doc['seconds']} s")
+        print(R.goal_sentence(doc, fig))
+        print()
+    for line in R.failure_lines(doc):
+        print(line)
+    print(f"{sum(len(t) for t in conds.values())} condition runs per variant, {seconds} s")
     if a.json:
-        with open(a.json, "w") as f:
-            json.dump(doc, f, indent=1)
+        os.makedirs(os.path.dirname(os.path.abspath(a.json)), exist_ok=True)
+        tmp = f"{a.json}.tmp{os.getpid()}"
+        with open(tmp, "w") as f:
+            json.dump(robustness_document(doc, settings), f, indent=1, allow_nan=False)
+            f.write("\n")
+        os.replace(tmp, a.json)
+        print(f"JSON written to {a.json}")
+    n_err = sum(len(b) for fv in doc["errors"].values() for b in fv.values())
+    if n_err:
+        sys.stderr.write(
+            f"{PROG}: error: robustness: {n_err} run(s) raised (listed above; figures.errors in the JSON)\n"
+        )
+        return 2
     return 0
 
 

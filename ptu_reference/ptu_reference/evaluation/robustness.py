@@ -14,6 +14,12 @@ conditions, and says which samples are scored:
     The 24 axis-aligned mountings (the rotation group of the cube) and ``n`` uniformly random ones.
 ``inclination_rmse(q, trial)`` / ``metrics(q, trial, mode)``
     The BROAD metrics (:mod:`ptu_reference.evaluation.broad`) on the scored samples.
+``scene(...)`` / :data:`SCENES`
+    Synthetic recordings of the suite's simulated LSM9DS1 with exact truth (rates, held samples, jitter, power-up
+    in motion, vertical mounting).
+``conditions(trials)`` / ``run_matrix(variants, conds)`` / ``ratio_table(doc, figure)``
+    The matrix of ``ptu-bench robustness``: every named variant and VQF on every condition (:data:`CONDITIONS`),
+    each figure as a ratio to VQF's on the same data; a run that raises is recorded, not skipped.
 
 BROAD: D. Laidig, M. Caruso, A. Cereatti, T. Seel, "BROAD - A Benchmark for Robust Inertial Orientation
 Estimation", Data 6(7):72, 2021.
@@ -23,6 +29,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import time
 from dataclasses import replace
 
 import numpy as np
@@ -40,6 +47,14 @@ __all__ = [
     "metrics",
     "inclination_rmse",
     "pitch90_mountings",
+    "scene",
+    "conditions",
+    "run_matrix",
+    "ratio_table",
+    "goal_sentence",
+    "failure_lines",
+    "CONDITIONS",
+    "FIGURES",
 ]
 
 
@@ -162,6 +177,10 @@ SCENES = {
 }
 
 
+#: The length of a synthetic scene (s).
+SCENE_SECONDS = 40.0
+
+
 def _body_rates(t, start, stop, amp):
     """Smooth body rates (rad/s): three incommensurate sinusoids per axis, faded in and out over 0.5 s."""
     fade = np.clip(np.minimum((t - start) / 0.5, (stop - t) / 0.5), 0.0, 1.0)[:, None]
@@ -175,7 +194,7 @@ def _body_rates(t, start, stop, amp):
 
 def scene(
     rate: float = 100.0,
-    seconds: float = 40.0,
+    seconds: float = SCENE_SECONDS,
     motion_start: float = 3.0,
     motion_stop: float | None = None,
     vertical: bool = False,
@@ -279,72 +298,216 @@ def run_variant(name: str, kw: dict, trial, modes=("6d", "9d")) -> tuple[dict, s
     return _figures(q6, q9, trial), fail
 
 
-def conditions(trials, smoke: bool = False, seeds=(0, 1, 2)) -> dict:
-    """``{condition: [trial, ...]}``: BROAD cut to start in motion, BROAD in every axis-aligned mounting, and the
-    synthetic scenes of :data:`SCENES` (``seeds`` each).  ``smoke``: 2 trials, 3 mountings, 1 seed, short."""
+#: BROAD started in motion: power-up this many s into the movement phase, scored from this many s after it.
+IN_MOTION = dict(into=2.0, score_from=5.0)
+#: Every condition of the matrix, in its order (the BROAD ones need the data).
+BROAD_CONDITIONS = ("broad_in_motion", "broad_mountings")
+CONDITIONS = BROAD_CONDITIONS + tuple(SCENES)
+#: The seeds of the synthetic scenes (one scene per seed and condition).
+SEEDS = (0, 1, 2)
+#: The variants the goal is stated for, each with the same filter without the improvements.
+IMPROVED = {"nmni_madgwick_improved": "nmni_madgwick", "nmni_mahony_improved": "nmni_mahony"}
+#: The goal: the improved variants' figure at most this times VQF's on the same data.
+GOAL = 1.1
+FIGURE_TITLES = {
+    "6d_incl": "6D inclination RMSE",
+    "6d_total": "6D total RMSE (constant heading offset removed)",
+    "9d_total": "9D total RMSE",
+}
+SMOKE = dict(trials=2, head_s=60.0, mountings="identity, the first pitch ±90° one, the last", seeds=1, scene_s=14.0)
+
+
+def smoke_mountings() -> list[np.ndarray]:
+    """The 3 mountings of a smoke run: identity, the first with the x axis vertical, the last of the 24."""
+    ms = axis_mountings()
+    return [ms[0], pitch90_mountings()[0], ms[-1]]
+
+
+def conditions(trials, smoke: bool = False, seeds=SEEDS, log=None, skipped: list | None = None) -> dict:
+    """``{condition: [trial, ...]}`` in :data:`CONDITIONS` order: BROAD cut to start in motion, BROAD in each of the
+    24 axis-aligned mountings (trial names ``<trial>@<mounting index>``), and the synthetic scenes of
+    :data:`SCENES` (``seeds`` each; names ``<scene>#<seed>``).  ``smoke``: 2 trials of at most 60 s, 3 mountings
+    (:func:`smoke_mountings`), 1 seed, 14 s scenes.  A trial that cannot be started in motion is appended to
+    ``skipped`` as ``"<condition>: <trial>: <reason>"`` and logged (never dropped silently).  ``log``: a callable
+    taking one progress line."""
+    say = log or (lambda line: None)
     out = {}
     if trials:
-        use = trials[:2] if smoke else trials
+        use = trials[: SMOKE["trials"]] if smoke else list(trials)
         if smoke:
-            use = [t.head(60.0) if t.duration > 60 else t for t in use]
+            use = [t.head(SMOKE["head_s"]) if t.duration > SMOKE["head_s"] else t for t in use]
         cut = []
         for t in use:
             try:
-                cut.append(cut_in_motion(t))
-            except broad.BroadError:
-                pass
+                cut.append(cut_in_motion(t, **IN_MOTION))
+            except broad.BroadError as e:
+                line = f"broad_in_motion: {t.name}: {e}"
+                say(f"skipped {line}")
+                if skipped is not None:
+                    skipped.append(line)
         out["broad_in_motion"] = cut
-        mounts = axis_mountings()
-        if smoke:
-            mounts = [mounts[0], pitch90_mountings()[0], mounts[-1]]
+        mounts = smoke_mountings() if smoke else axis_mountings()
         out["broad_mountings"] = [
             replace(mount(t, qm), name=f"{t.name}@{i}") for t in use for i, qm in enumerate(mounts)
         ]
+        say(f"BROAD conditions: {len(cut)} trial(s) started in motion, {len(out['broad_mountings'])} mounted trial(s)")
+    ss = tuple(seeds)[:1] if smoke else tuple(seeds)
     for name, kw in SCENES.items():
-        ss = seeds[:1] if smoke else seeds
-        out[name] = [scene(seed=s, name=f"{name}#{s}", **(dict(kw, seconds=14.0) if smoke else kw)) for s in ss]
+        t0 = time.perf_counter()
+        out[name] = [
+            scene(seed=s, name=f"{name}#{s}", **(dict(kw, seconds=SMOKE["scene_s"]) if smoke else kw)) for s in ss
+        ]
+        say(f"scene {name}: {len(ss)} seed(s) simulated in {time.perf_counter() - t0:.1f} s")
     return out
 
 
-def run_matrix(variants, conds: dict, modes=("6d", "9d"), progress=None) -> dict:
-    """``{'conditions': [...], 'variants': [...], 'figures': FIGURES, 'results': {cond: {variant: {figure: mean}}},
-    'failures': {cond: {variant: [trial: failure]}}}``; ``variants`` = ``[(name, estimate kwargs), ...]``, VQF is
-    added as ``'vqf'``."""
+def run_matrix(variants, conds: dict, modes=("6d", "9d"), log=None) -> dict:
+    """Run every variant on every trial of every condition.  ``variants`` = ``[(name, estimate kwargs), ...]``; VQF
+    is added first as ``'vqf'``.  Returns::
+
+        {'conditions': [...], 'variants': [...], 'metrics': FIGURES,
+         'results': {cond: {variant: {figure: mean over the condition's trials}}},
+         'runs': {cond: number of trials},
+         'failures': {cond: {variant: ['<trial>: frozen' | '<trial>: non-finite', ...]}},
+         'errors': {cond: {variant: ['<trial>: <Exception>: <message>', ...]}},
+         'mounting_spread': {variant: {figure: {'deg': max - min over the mountings of one trial, worst trial,
+                                                'trial': that trial}}}}
+
+    A run that raises is recorded in ``errors`` (and logged at once), the others go on; the means of a cell with
+    an error are ``nan`` (they would not be over the same trials as VQF's).  ``log``: a callable taking one
+    progress line (one per condition and variant, and one per error)."""
+    say = log or (lambda line: None)
     allv = [("vqf", {})] + [(n, kw) for n, kw in variants]
-    res, fails = {}, {}
+    res: dict = {}
+    fails: dict = {}
+    errors: dict = {}
+    spread: dict = {v: {} for v, _ in allv}
+    total = len(conds) * len(allv)
+    done = 0
+    t_start = time.perf_counter()
     for cname, trs in conds.items():
-        res[cname], fails[cname] = {}, {}
+        res[cname], fails[cname], errors[cname] = {}, {}, {}
         for vname, kw in allv:
-            rows, bad = [], []
+            t0 = time.perf_counter()
+            rows, bad, err = {}, [], []
             for tr in trs:
-                fig, fail = run_variant(vname, kw, tr, modes)
-                rows.append(fig)
+                try:
+                    fig, fail = run_variant(vname, kw, tr, modes)
+                except Exception as e:  # one broken run must neither end the matrix nor vanish from it
+                    msg = f"{tr.name}: {type(e).__name__}: {' '.join(str(e).split())}"
+                    err.append(msg)
+                    say(f"ERROR {cname} / {vname}: {msg}")
+                    continue
+                rows[tr.name] = fig
                 if fail:
                     bad.append(f"{tr.name}: {fail}")
-            res[cname][vname] = {f: float(np.nanmean([r[f] for r in rows])) if rows else math.nan for f in FIGURES}
+            if err or not rows:
+                res[cname][vname] = {f: math.nan for f in FIGURES}
+            else:
+                res[cname][vname] = {f: float(np.nanmean([r[f] for r in rows.values()])) for f in FIGURES}
             if bad:
                 fails[cname][vname] = bad
-            if progress:
-                progress(cname, vname)
+            if err:
+                errors[cname][vname] = err
+            if any("@" in n for n in rows):
+                spread[vname] = _spread(rows)
+            done += 1
+            say(
+                f"[{done}/{total}] {cname} / {vname}: {len(rows)}/{len(trs)} run(s) in {time.perf_counter() - t0:.1f} s"
+                + (f", {len(bad)} frozen/non-finite" if bad else "")
+                + (f", {len(err)} ERROR(S)" if err else "")
+                + f" (elapsed {time.perf_counter() - t_start:.0f} s)"
+            )
     return {
         "conditions": list(conds),
         "variants": [v for v, _ in allv],
-        "figures": list(FIGURES),
+        "metrics": list(FIGURES),
         "results": res,
+        "runs": {c: len(t) for c, t in conds.items()},
         "failures": fails,
+        "errors": errors,
+        "mounting_spread": spread,
     }
+
+
+def _spread(rows: dict) -> dict:
+    """Per figure: the largest (max - min) over the mountings of one trial (rows named ``<trial>@<i>``)."""
+    by: dict = {}
+    for n, fig in rows.items():
+        by.setdefault(n.split("@")[0], []).append(fig)
+    out = {}
+    for f in FIGURES:
+        worst, trial = -1.0, ""
+        for t, figs in by.items():
+            v = np.array([x[f] for x in figs], dtype=float)
+            if np.all(np.isnan(v)):
+                continue
+            d = float(np.nanmax(v) - np.nanmin(v))
+            if d > worst:
+                worst, trial = d, t
+        out[f] = {"deg": worst if trial else math.nan, "trial": trial}
+    return out
+
+
+def _ratio(doc: dict, cond: str, variant: str, figure: str) -> float:
+    x = doc["results"][cond][variant][figure]
+    ref = doc["results"][cond]["vqf"][figure]
+    if x is None or ref is None or not ref or not (math.isfinite(x) and math.isfinite(ref)):
+        return math.nan
+    return x / ref
 
 
 def ratio_table(doc: dict, figure: str = "6d_incl") -> str:
     """Markdown table: one row per variant, one column per condition, the variant's ``figure`` as a ratio to
-    VQF's on the same data (VQF's own figure in degrees in its row)."""
+    VQF's on the same data (VQF's own figure in degrees in its row).  A cell whose run raised reads ``error``; a
+    cell with a frozen or non-finite output is marked ``*`` (listed by :func:`failure_lines`)."""
     conds = doc["conditions"]
     lines = [f"| {figure} (ratio to VQF) | " + " | ".join(conds) + " |", "|---|" + "---:|" * len(conds)]
     for v in doc["variants"]:
         cells = []
         for c in conds:
-            x = doc["results"][c][v][figure]
-            ref = doc["results"][c]["vqf"][figure]
-            cells.append(f"{x:.2f}°" if v == "vqf" else (f"{x / ref:.2f}" if ref and math.isfinite(x) else "–"))
+            if v in doc.get("errors", {}).get(c, {}):
+                cells.append("error")
+                continue
+            if v == "vqf":
+                x = doc["results"][c][v][figure]
+                cell = f"{x:.2f}°" if x is not None and math.isfinite(x) else "–"
+            else:
+                r = _ratio(doc, c, v, figure)
+                cell = f"{r:.2f}" if math.isfinite(r) else "–"
+            cells.append(cell + ("*" if v in doc.get("failures", {}).get(c, {}) else ""))
         lines.append(f"| {v} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
+
+
+def failure_lines(doc: dict) -> list[str]:
+    """One line per condition and variant whose output froze or went non-finite, or whose run raised."""
+    out = []
+    for c in doc["conditions"]:
+        for v, bad in doc.get("errors", {}).get(c, {}).items():
+            out.append(f"ERROR {c} / {v}: " + "; ".join(bad[:3]) + (f" (+{len(bad) - 3} more)" if len(bad) > 3 else ""))
+        for v, bad in doc.get("failures", {}).get(c, {}).items():
+            out.append(f"FAIL {c} / {v}: " + "; ".join(bad[:3]) + (f" (+{len(bad) - 3} more)" if len(bad) > 3 else ""))
+    return out
+
+
+def goal_sentence(doc: dict, figure: str, variants=tuple(IMPROVED), goal: float = GOAL) -> str:
+    """One sentence: per variant, the conditions where its ``figure`` is at most ``goal`` × VQF's and those where
+    it is not (with the ratio)."""
+    parts = []
+    for v in variants:
+        if v not in doc["variants"]:
+            continue
+        ok, no = [], []
+        for c in doc["conditions"]:
+            r = _ratio(doc, c, v, figure)
+            if math.isfinite(r) and r <= goal:
+                ok.append(f"`{c}`")
+            else:
+                no.append(f"`{c}` ({r:.2f})" if math.isfinite(r) else f"`{c}` (no figure)")
+        parts.append(
+            f"`{v}` meets it in {len(ok)} of {len(doc['conditions'])} conditions"
+            + (f" ({', '.join(ok)})" if ok else "")
+            + (f" and not in {', '.join(no)}" if no else "")
+        )
+    return f"{FIGURE_TITLES.get(figure, figure)}, goal ≤ {goal:g} × VQF: " + "; ".join(parts) + "."
