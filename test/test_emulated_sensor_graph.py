@@ -109,6 +109,7 @@ def test_driver_graph_runs_the_driver_nodes(runs):
     assert {"/madgwick", "/nmni_mahony", "/monitor", "/channel_a/inclinometer"} <= set(names)
 
 
+@pytest.mark.slow
 def test_no_nan_and_no_lost_sample_over_60_s(runs):
     got, _, diag, _ = runs["emulated"]
     for t, odr in IMU_TOPICS.items():

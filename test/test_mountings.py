@@ -56,6 +56,7 @@ def test_frame_invariant_filters_same_error_in_every_axis_mounting(base, name, k
     assert max(rnd) <= errs[0] + max(0.1, 0.1 * errs[0]), (name, errs[0], max(rnd))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("algorithm, nmni", TILT)
 def test_complementary_and_kalman_quaternion_form_in_every_mounting(base, algorithm, nmni):
     kw = dict(algorithm=algorithm, nmni=nmni)

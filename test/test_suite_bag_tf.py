@@ -77,6 +77,7 @@ def test_bag_has_static_mounts_and_a_moving_frame(suite_bag):
     assert common and max(_angle(ref[t], qs[[x for x, _ in tf].index(t)]) for t in common[-20:]) < 5.0
 
 
+@pytest.mark.slow
 def test_bag_records_everything_on_one_clock_with_qos(suite_bag):
     info = bag_info(suite_bag)
     for t in (

@@ -151,6 +151,7 @@ def node_defaults() -> str:
         rows.append(f"| `{k}` | `{v}` | `{spec_default[k]}` |")
     return "\n".join(rows) + "\n"
 
+
 def _robustness(path: str) -> dict:
     """A ``ptu-bench robustness --json`` file; a smoke run's figures mean nothing and are refused."""
     doc = json.loads((ROOT / path).read_text())
@@ -215,3 +216,23 @@ def robustness_mounting_spread(path: str) -> str:
         shown = worst.get("trial") if (worst.get("deg") or 0.0) >= 0.05 else None  # no worst trial of a tie
         rows.append(f"| `{v}` | " + " | ".join(cells) + f" | {shown or '–'} |")
     return "\n".join(rows)
+
+
+def robustness_condition(path: str, condition: str, *variants: str) -> str:
+    """One condition of the robustness matrix: each variant's 6D inclination, 6D total and 9D total RMSE with its
+    ratio to VQF measured in the same run (VQF's own figures in its row)."""
+    m = _robustness(path)["figures"]
+    res = m["results"][condition]
+    ref = res["vqf"]
+    figs = ("6d_incl", "6d_total", "9d_total")
+    rows = [
+        "| filter | " + " | ".join(f"{f} [°] | × VQF" for f in figs) + " |",
+        "|---|" + "---:|---:|" * len(figs),
+    ]
+    for v in ("vqf",) + variants:
+        cells = []
+        for f in figs:
+            x = res[v][f]
+            cells.append(f"{_fmt(x)} | " + ("–" if v == "vqf" else _fmt(x / ref[f], ".2f")))
+        rows.append(f"| `{v}` | " + " | ".join(cells) + " |")
+    return "\n".join(rows) + "\n"

@@ -129,6 +129,7 @@ def test_same_topics_types_and_message_layout_as_the_simulated_nodes(run):
     assert got["/hw_a/imu/data_raw"][0].angular_velocity_covariance[0] == -1.0
 
 
+@pytest.mark.slow
 def test_driver_reproduces_the_simulated_samples_at_the_chip_odr(run):
     got, hw = run["got"], run["hw"]
     for a, b, odr in (("/imu/data_raw", "/hw/imu/data_raw", 119.0), ("/a/imu/data_raw", "/hw_a/imu/data_raw", 50.0)):

@@ -94,6 +94,7 @@ def test_topic_names_and_types(run):
     assert "/channel_a/imu/mag" not in names  # the LIS2DW12 has no magnetometer
 
 
+@pytest.mark.slow
 def test_units_frames_covariances(run):
     got = run["got"]
     imu = got["/imu/data_raw"]

@@ -96,9 +96,9 @@
     # improved 9D: fraction of the disturbance bands (mag_norm_th, mag_dip_th) within which the detector's low-passed field norm and dip must stay to count as clean for mag_tau_clean (needs mag_dist_rejection; without it only hard-iron activity ends a clean field) [1]; [0, 10]
     mag_clean_band: 0.5
     # improved: start-up rest duration for the bias (replaces N; 0 = the NMNI setting) [s]; [0, 1000]
-    improved_bias_time: 3.5
+    improved_bias_time: 1.0
     # improved: first-threshold window duration (replaces n; 0 = the NMNI setting) [s]; [0, 1000]
-    improved_window_time: 1.75
+    improved_window_time: 0.3
     # improved: start-up rest samples for the bias as a count (0 = improved_bias_time) [samples]; [0, 1e+06]
     improved_bias_samples: 0
     # improved: first-threshold window as a count (0 = improved_window_time) [samples]; [0, 1e+06]

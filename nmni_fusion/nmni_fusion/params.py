@@ -194,14 +194,14 @@ class ImprovedParams(ParamSpec):
         max=10.0,
     )
     improved_bias_time: float = param(
-        3.5,
+        1.0,
         "improved: start-up rest duration for the bias (replaces N; 0 = the NMNI setting)",
         unit="s",
         min=0.0,
         max=1000.0,
     )
     improved_window_time: float = param(
-        1.75,
+        0.3,
         "improved: first-threshold window duration (replaces n; 0 = the NMNI setting)",
         unit="s",
         min=0.0,

@@ -72,6 +72,7 @@ def test_recommended_settings_on_broad_switched_on_in_motion():
     assert np.mean(errs["recommended"]) < 0.5 * np.mean(errs["thesis"]), errs
 
 
+@pytest.mark.slow
 def test_recommended_settings_on_a_simulated_start_in_motion():
     """A simulated LSM9DS1 with a turn-on gyro bias, switched on in motion (0.2 s): finite, and within 2.5° rms
     inclination over the motion (measured: 0.64° and 1.59° for two seeds; the thesis' β = 0.40 gives 0.71° on this

@@ -74,7 +74,10 @@ def test_burst_is_queued_and_processed_like_the_core():
             ex.shutdown()
             node.destroy_node()
             feeder.destroy_node()
-    ref = OrientationFilter("madgwick", True, nmni_bias_samples=20, nmni_window=5, world_frame="NED")
+    # the node runs its shipped settings (RECOMMENDED) with the overrides above
+    ref = OrientationFilter(
+        "madgwick", True, nmni_bias_samples=20, nmni_window=5, world_frame="NED", **FusionNode.DEFAULTS
+    )
     t = [stamp_to_sec(ns_to_stamp(int(v))) for v in t_ns]  # the node's Δt: header stamp differences
     for i in range(N):
         ref.update(gyr[i], acc[i], None, 0.0 if i == 0 else t[i] - t[i - 1])

@@ -59,5 +59,5 @@ def test_static_improved_variant_at_default_noise():
     for seed in range(4):
         res = _static(seed, ErrorParams().gyro_noise_std)
         q = estimate(res.gyr, res.acc, rate=RATE, algorithm="madgwick", nmni=True, variant="improved")
-        drifts.append(_yaw_drift_deg(q, start=6.0))  # after the bias was adopted (3.5 + 1.75 s of rest)
+        drifts.append(_yaw_drift_deg(q, start=6.0))  # after the bias was adopted (1.0 + 0.3 s of rest)
     assert max(drifts) < 0.1, drifts

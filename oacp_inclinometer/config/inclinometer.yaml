@@ -45,6 +45,8 @@
     acc_norm_tolerance: 0.8
     # a stamp gap larger than this resets the filters [s]; [0, 1e+06]
     max_gap: 1.0
+    # orientation of the sensor in the inclinometer's reference frame (roll, pitch, yaw, ZYX): acceleration and gyro are rotated into the reference frame before every filter, and roll and pitch are the reference frame's (e.g. mounted on end, x up: [0, -90, 0]); any mounting [deg]; [-360, 360]
+    mount_rpy_deg: [0.0, 0.0, 0.0]
     # filter published on 'inclination'; one of 'lp', 'oacp', 'fusion', 'kalman_acc', 'kalman'
     output_filter: "oacp"
     # publish inclination/lp; any; read-only
