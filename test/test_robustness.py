@@ -45,41 +45,15 @@ PIN_MARGIN = 1.03
 #: (variant, condition) -> measured ratio to VQF's where it is NOT ≤ 1.1 (smoke matrix; see the comments).
 ABOVE_VQF_GOAL = {
     ("nmni_madgwick_improved", "broad_in_motion"): 1.1645,
-    ("nmni_madgwick_improved", "rate_50hz"): 1.1936,
-    ("nmni_madgwick_improved", "rate_100hz"): 1.6133,
-    ("nmni_madgwick_improved", "rate_119hz"): 1.7655,
-    ("nmni_madgwick_improved", "rate_286hz"): 2.9340,
-    ("nmni_madgwick_improved", "rate_1000hz"): 4.2165,
-    ("nmni_madgwick_improved", "held_samples"): 2.1003,
-    ("nmni_madgwick_improved", "jitter"): 1.5217,
-    ("nmni_madgwick_improved", "vertical_mounting"): 2.1212,
     ("nmni_mahony_improved", "broad_in_motion"): 1.6243,
-    ("nmni_mahony_improved", "rate_50hz"): 1.2500,
-    ("nmni_mahony_improved", "rate_100hz"): 1.7577,
-    ("nmni_mahony_improved", "rate_119hz"): 1.9393,
-    ("nmni_mahony_improved", "rate_286hz"): 3.2803,
-    ("nmni_mahony_improved", "rate_1000hz"): 4.7352,
-    ("nmni_mahony_improved", "held_samples"): 2.5862,
-    ("nmni_mahony_improved", "jitter"): 1.6539,
     ("nmni_mahony_improved", "power_up_in_motion"): 1.1579,
-    ("nmni_mahony_improved", "vertical_mounting"): 2.3726,
 }
 #: (variant, condition) -> measured ratio to the same filter without the improvements (nmni_madgwick,
 #: nmni_mahony) where it is NOT ≤ 1.0 (smoke matrix)
 ABOVE_UNIMPROVED = {
-    ("nmni_madgwick_improved", "rate_286hz"): 1.7196,
-    ("nmni_madgwick_improved", "rate_1000hz"): 4.8559,
-    ("nmni_madgwick_improved", "vertical_mounting"): 1.2318,
     ("nmni_mahony_improved", "broad_in_motion"): 2.2334,
-    ("nmni_mahony_improved", "broad_mountings"): 1.2530,
-    ("nmni_mahony_improved", "rate_100hz"): 1.4283,
-    ("nmni_mahony_improved", "rate_119hz"): 1.5851,
-    ("nmni_mahony_improved", "rate_286hz"): 3.0621,
-    ("nmni_mahony_improved", "rate_1000hz"): 9.2054,
-    ("nmni_mahony_improved", "held_samples"): 3.0243,
-    ("nmni_mahony_improved", "jitter"): 1.3935,
+    ("nmni_mahony_improved", "broad_mountings"): 1.2358,
     ("nmni_mahony_improved", "power_up_in_motion"): 1.2829,
-    ("nmni_mahony_improved", "vertical_mounting"): 2.2397,
 }
 #: Variants whose error does not depend on the mounting (full run, broad_mountings: within 0.05°) and those whose
 #: error does: Madgwick's published IMU gradient (the report's polynomial form of Rᵀ(q)) has a part along q that

@@ -1311,7 +1311,11 @@ def _improved(s, n, p, still, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc,
         if use_mag and kmag > 0.0:
             gn = math.sqrt(gx * gx + gy * gy + gz * gz)
             flag = HIK.USE_RAW
-            if p.mag_hard_iron != 0:
+            # while the tilt is still being aligned (the start-up average of the specific force) the world-frame
+            # field is not yet trustworthy: no reference is formed, nothing is rejected, the heading follows the
+            # raw field (a start in motion would otherwise take a wrongly tilted field as its reference and reject
+            # the true one afterwards)
+            if p.mag_hard_iron != 0 and not averaging:
                 # hard-iron tracking on the raw field, with the world vertical in the sensor frame from the tilt
                 # (v = R(q_g)ᵀ R(δ)ᵀ z, after this sample's tilt correction; the magnetometer never tilts δ)
                 vx, vy, vz = _rot(s.delta[0], -s.delta[1], -s.delta[2], -s.delta[3], 0.0, 0.0, 1.0)
@@ -1331,7 +1335,11 @@ def _improved(s, n, p, still, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc,
             ix, iy, iz = _rotate(s.q_g, mx, my, mz)
             wx, wy, wz = _rotate(s.delta, ix, iy, iz)
             # magnetic-disturbance detection on the world-frame field (norm, dip): the gain to use now
-            km = MDK.mag_gate(s.md, p, gn, s.m_norm, -math.asin(min(max(wz, -1.0), 1.0)), kmag, dt)
+            km = (
+                kmag
+                if averaging
+                else MDK.mag_gate(s.md, p, gn, s.m_norm, -math.asin(min(max(wz, -1.0), 1.0)), kmag, dt)
+            )
             if flag == HIK.REJECT:
                 km = 0.0
             elif flag == HIK.REJECT_TIMEOUT:
