@@ -41,6 +41,8 @@ def test_burst_is_queued_and_processed_like_the_core():
             parameter_overrides=[
                 Parameter("nmni_bias_samples", value=20),
                 Parameter("nmni_window", value=5),
+                Parameter("improved_bias_samples", value=20),
+                Parameter("improved_window", value=5),
                 Parameter("world_frame", value="NED"),
             ],
         )
@@ -76,7 +78,14 @@ def test_burst_is_queued_and_processed_like_the_core():
             feeder.destroy_node()
     # the node runs its shipped settings (RECOMMENDED) with the overrides above
     ref = OrientationFilter(
-        "madgwick", True, nmni_bias_samples=20, nmni_window=5, world_frame="NED", **FusionNode.DEFAULTS
+        "madgwick",
+        True,
+        nmni_bias_samples=20,
+        nmni_window=5,
+        improved_bias_samples=20,
+        improved_window=5,
+        world_frame="NED",
+        **FusionNode.DEFAULTS,
     )
     t = [stamp_to_sec(ns_to_stamp(int(v))) for v in t_ns]  # the node's Δt: header stamp differences
     for i in range(N):

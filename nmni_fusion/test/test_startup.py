@@ -19,7 +19,7 @@ import pytest
 from imu_driver.common.quaternion import quat_conj, quat_integrate, quat_mul, quat_rotate
 from nmni_fusion.batch import estimate_full
 from nmni_fusion.core import OrientationFilter, make_config
-from nmni_fusion.params import THESIS_STARTUP, THESIS_STARTUP_IMPROVED
+from nmni_fusion.params import THESIS_STARTUP, THESIS_STARTUP_IMPROVED, ImprovedParams
 
 RATE = 100.0
 BIAS = np.array([0.01, -0.015, 0.02])  # rad/s
@@ -177,7 +177,9 @@ def test_windows_are_durations(rate):
     cfg = make_config("madgwick", True, rate=rate)
     assert cfg.n_bias == max(1, round(0.84 * rate)) and cfg.n_window == max(1, round(0.084 * rate))
     imp = make_config("mahony", True, rate=rate, variant="improved")
-    assert imp.n_bias == round(3.5 * rate) and imp.n_window == round(1.75 * rate)
+    ip = ImprovedParams()
+    assert (ip.improved_bias_time, ip.improved_window_time) == (1.0, 0.3)
+    assert imp.n_bias == max(1, round(1.0 * rate)) and imp.n_window == max(1, round(0.3 * rate))
     # the per-sample filter resolves them from the first Δt
     f = OrientationFilter("mahony", True, variant="improved")
     f.update([0.0, 0.0, 0.0], [0.0, 0.0, 9.81], dt=1.0 / rate)
