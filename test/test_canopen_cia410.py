@@ -657,6 +657,7 @@ def test_foreign_nmt_stop_is_undone_after_the_delay(rig):
     assert "no SDO response" not in r.reader.status()[1]
 
 
+@pytest.mark.slow
 def test_foreign_nmt_stop_undone_without_heartbeat(rig):
     r = rig()
     r.start_device(sample=(1.0, 2.0))
@@ -674,6 +675,7 @@ def test_foreign_nmt_stop_undone_without_heartbeat(rig):
         bus.shutdown()
 
 
+@pytest.mark.slow
 def test_node_found_stopped_is_started_then_configured(rig):
     r = rig()
     dev = r.start_device(sample=(1.0, 2.0))
@@ -686,6 +688,7 @@ def test_node_found_stopped_is_started_then_configured(rig):
     assert "no SDO response" not in r.reader.status()[1]
 
 
+@pytest.mark.slow
 def test_foreign_nmt_stop_respected_when_asked(rig):
     r = rig()
     r.start_device(sample=(1.0, 2.0))
@@ -704,6 +707,7 @@ def test_foreign_nmt_stop_respected_when_asked(rig):
         bus.shutdown()
 
 
+@pytest.mark.slow
 def test_foreign_resolution_write_is_detected_and_the_scale_follows_the_device(rig):
     r = rig()
     r.start_device(sample=(12.34, 1.0))

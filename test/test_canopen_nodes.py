@@ -37,6 +37,7 @@ def _levels(arr_list, name):
     return out
 
 
+@pytest.mark.slow
 def test_reader_node_publishes_the_inclinometer_message_and_diagnostics():
     ch = "n-" + uuid.uuid4().hex[:8]
     net = canopen.Network()

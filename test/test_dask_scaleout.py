@@ -102,6 +102,7 @@ def test_imu_replay_folder_default_local_cluster_equals_local(tmp_path, capsys):
             assert np.allclose(a[k], b[k], rtol=0, atol=1e-12, equal_nan=True), (n, k)
 
 
+@pytest.mark.slow
 def test_fieldlog_analyze_dask_equals_local(tmp_path, scheduler, capsys):
     from redundancy_monitor.cli import main
 

@@ -127,6 +127,7 @@ def test_no_nan_and_no_lost_sample_over_60_s(runs):
         assert c["lost"] == 0 and c["read_errors"] == 0 and c["rejected"] == 0 and c["overruns"] == 0, (k, c)
 
 
+@pytest.mark.slow
 def test_driver_graph_agrees_with_the_simulated_sensor_graph(runs):
     emu, sim = runs["emulated"][0], runs["sim"][0]
     for t in IMU_TOPICS:

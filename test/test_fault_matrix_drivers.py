@@ -288,6 +288,7 @@ def _call(h, srv: str):
     return fut.result()
 
 
+@pytest.mark.slow
 def test_calibrate_gyro_service_refuses_a_turning_sensor(tmp_path):
     """Item 13 (service): ``~/calibrate_gyro`` while turning at 1 rad/s about the vertical (before: a
     1.0 rad/s bias applied live and written).  Refused, nothing applied (the published rate stays 1 rad/s),

@@ -304,6 +304,7 @@ def _reader(ctx, ch, node_id=5, **extra):
     return CanopenInclinometerNode(context=ctx, parameter_overrides=over)
 
 
+@pytest.mark.slow
 def test_canopen_reader_absent_node_fails_configure_then_works_once_it_is_there():
     ch = "lc-" + uuid.uuid4().hex[:8]
     with ros_context() as ctx:
@@ -340,6 +341,7 @@ def test_canopen_reader_absent_node_fails_configure_then_works_once_it_is_there(
                 net.disconnect()
 
 
+@pytest.mark.slow
 def test_canopen_link_lost_while_active_goes_to_error_processing():
     ch = "lc-" + uuid.uuid4().hex[:8]
     net, dev = _can_device(ch, node_id=6)

@@ -66,6 +66,7 @@ def test_complementary_and_kalman_quaternion_form_in_every_mounting(base, algori
     assert max(errs) <= upright + 0.05, (algorithm, nmni, upright, max(errs))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("algorithm", ["complementary", "kalman"])
 def test_quaternion_form_on_end_no_worse_than_the_euler_form(base, algorithm):
     """The thesis' Euler form (tilt_form='euler') stays an option; on end (pitch ±90°) its Euler rates divide by

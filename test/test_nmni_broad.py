@@ -44,12 +44,14 @@ def test_nmni_madgwick_beats_plain_madgwick_6d(trials, beta):
     assert nmni["rest_drift_deg_per_min"] < 0.5 * plain["rest_drift_deg_per_min"]
 
 
+@pytest.mark.slow
 def test_nmni_mahony_beats_plain_mahony_6d(trials):
     plain = _mean(trials, algorithm="mahony", nmni=False)
     nmni = _mean(trials, algorithm="mahony", nmni=True)
     assert nmni["total_rmse_deg"] < plain["total_rmse_deg"], (nmni, plain)
 
 
+@pytest.mark.slow
 def test_improved_variant_beats_thesis_nmni_6d_and_9d(trials):
     """The improved variant is kept because it helps on BROAD (full table in nmni_fusion/README.md)."""
     thesis6 = _mean(trials, algorithm="mahony", nmni=True)

@@ -177,6 +177,7 @@ def test_cli_rejects_unknown_variant(capsys):
     assert err.count("\n") == 1 and "unknown variant 'nope'" in err
 
 
+@pytest.mark.slow
 def test_a_variant_that_raises_is_reported_and_the_others_run(monkeypatch, tmp_path, capsys):
     """One variant with a parameter out of range raises in estimate(): its error is logged at once, recorded in the
     JSON (its cells are nan -> null), the table says ``error``, the other variants are still measured, and the
@@ -200,6 +201,7 @@ def test_a_variant_that_raises_is_reported_and_the_others_run(monkeypatch, tmp_p
     assert np.isfinite(m["results"]["rate_50hz"]["nmni_mahony"]["6d_incl"])
 
 
+@pytest.mark.slow
 def test_check_output_detects_a_frozen_and_a_nonfinite_filter():
     tr = R.scene(rate=50.0, seconds=12.0, motion_start=1.0, motion_stop=10.0)
     held = np.tile([1.0, 0.0, 0.0, 0.0], (tr.n, 1))

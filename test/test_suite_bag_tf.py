@@ -104,6 +104,7 @@ def test_bag_records_everything_on_one_clock_with_qos(suite_bag):
     assert qos["/monitor/rest_request"][0]["durability"] == "transient_local"
 
 
+@pytest.mark.slow
 def test_bag_decodes_in_mcap_ros2_as_foxglove_does(suite_bag):
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory

@@ -94,6 +94,7 @@ def run(capsys, *args):
     return rc, out.out, out.err
 
 
+@pytest.mark.slow
 def test_topics_lists_types_publishers_subscribers(graph, capsys):
     rc, out, _ = run(capsys, "topics")
     assert rc == 0

@@ -172,6 +172,7 @@ def test_record_sigint_without_messages_leaves_valid_bag(tmp_path):
     assert info.messages == 0 and not info.truncated and "/imu/data_raw" in info.topics
 
 
+@pytest.mark.slow
 def test_cli_errors_are_one_line(tmp_path):
     r = subprocess.run([_bin("imu-replay"), str(tmp_path / "nope")], capture_output=True, text=True, timeout=60)
     assert "no such file" in _one_line_error(r)

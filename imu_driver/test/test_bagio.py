@@ -290,6 +290,7 @@ def test_odd_messages_fall_back_to_rclpy(tmp_path):
     assert fast["imu/data_raw"]["gyr"][3].tolist() == _flat(imus[3].angular_velocity)
 
 
+@pytest.mark.slow
 def test_indexed_bulk_reader_equals_record_scan(tmp_path):
     """The bulk path (MessageIndex offsets verified against the chunk, numpy gather) sees exactly what mcap's
     record readers see record by record, and a crash-truncated file (no summary, no index for the last chunk)

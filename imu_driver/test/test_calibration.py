@@ -173,6 +173,7 @@ def test_calibration_file_round_trip_and_validation(tmp_path):
         Calibration.load(tmp_path / "missing.yaml")
 
 
+@pytest.mark.slow
 def test_cli_offline_from_bags(tmp_path, capsys):
     e = ErrorParams(
         seed=8,

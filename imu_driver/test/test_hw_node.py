@@ -154,6 +154,7 @@ def test_driver_reproduces_the_simulated_samples_at_the_chip_odr(run):
     assert lv in (_level_int(OK), _level_int(STALE))  # the bench has stopped: no new data is STALE
 
 
+@pytest.mark.slow
 def test_bad_calibration_file_warns_and_runs_uncalibrated(run):
     st = run["hw_a"]._status()[0]
     assert "invalid" in st[3]["calibration"] and "gyro_bias" in st[3]["calibration"]

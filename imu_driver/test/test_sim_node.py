@@ -120,6 +120,7 @@ def test_units_frames_covariances(run):
     assert any(s.name.startswith("/lsm9ds1_sim: ") for a in got["/diagnostics"] for s in a.status)
 
 
+@pytest.mark.slow
 def test_stamps_rates_and_sim_time(run):
     got = run["got"]
     t = np.array([stamp_to_ns(m.header.stamp) for m in got["/imu/data_raw"]])

@@ -34,6 +34,7 @@ def _sim(n=200):
     return simulate(traj, "lsm9ds1", errors=ErrorParams(seed=4, gyro_bias=[0.01, -0.02, 0.03])), q[0]
 
 
+@pytest.mark.slow
 def test_fusion_node_end_to_end():
     res, q_true = _sim()
     with ros_context() as ctx:

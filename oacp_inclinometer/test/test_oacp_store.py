@@ -93,6 +93,7 @@ def test_corrupted_files_are_refused(tmp_path, capsys):
         store.load(str(tmp_path / "missing.oacpcal"))
 
 
+@pytest.mark.slow
 def test_console_scripts_one_line_errors(tmp_path):
     good = tmp_path / "g.oacpcal"
     store.save(str(good), _cal())

@@ -75,6 +75,7 @@ def test_unknown_algorithm_mode_and_option_are_one_line_errors(tmp_path):
     _one_line_error(_cli("tune", "--data", str(tmp_path), "--algo", "nmni_madgwick", "--grid", "betta=0.1"))
 
 
+@pytest.mark.slow
 def test_cli_on_synthetic_trial_writes_exact_json_shape(tmp_path, capsys):
     _write_synthetic(tmp_path / "01_s.hdf5")
     _write_synthetic(tmp_path / "02_s.hdf5", seed=1)

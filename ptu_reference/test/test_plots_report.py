@@ -74,6 +74,7 @@ def test_helpers():
     )
 
 
+@pytest.mark.slow
 def test_figures_decode(tmp_path):
     import matplotlib.image as mpimg
 

@@ -65,6 +65,7 @@ def test_refused_before_sending_and_unit_errors(emu):
     assert d.stats.errors == 1
 
 
+@pytest.mark.slow
 def test_wait_await_and_poll_with_deadline(emu):
     d = connect(emu)
     d.set_speed("P", 500)

@@ -219,6 +219,7 @@ def test_operator_reset_then_fault_again():
 
 
 # ---- day 5 and replay -----------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_day5_power_instability_detected_and_replay_reproduces_events():
     sc = day_scenario(POWER_FAULT_DAY)
     r = run_closed_loop(sc, record_pairs=False)
