@@ -561,6 +561,20 @@ def third_party(r):
     return net, node
 
 
+def sdo_write(node, index, sub, value, attempts=5):
+    """A second master's SDO download.  Both masters use the device's one default SDO channel (0x600/0x580), so
+    the second master can receive the reply to the reader's own re-read ("Unexpected response"); like a real
+    master it tries again."""
+    for k in range(attempts):
+        try:
+            (node.sdo[index][sub] if sub is not None else node.sdo[index]).raw = value
+            return
+        except canopen.SdoCommunicationError:
+            if k == attempts - 1:
+                raise
+            time.sleep(0.05)
+
+
 def level_within(r, level, text, timeout=2.0):
     """The reader's status reaches ``level`` with ``text`` in its message within ``timeout`` s."""
     ok = wait(lambda: r.reader.status()[0] == level and text in r.reader.status()[1], timeout)
@@ -609,15 +623,15 @@ def test_tpdo_disabled_or_synchronous_without_sync_is_reported_while_the_heartbe
     assert r.configured() and wait(lambda: r.reader.status()[0] == OK and len(r.samples) > 5)
     net, other = third_party(r)
     try:
-        other.sdo[0x1800][1].raw = 0x80000185  # another master disables TPDO1
+        sdo_write(other, 0x1800, 1, 0x80000185)  # another master disables TPDO1
         level_within(r, ERROR, "TPDO1 disabled on the device (0x1800:01 = 0x80000185")
         assert r.reader.heartbeat_age() < 0.3  # while the heartbeat is alive
-        other.sdo[0x1800][1].raw = 0x185
+        sdo_write(other, 0x1800, 1, 0x185)
         level_within(r, OK, "receiving from node 5")
-        other.sdo[0x1800][2].raw = 1  # synchronous, and nobody produces SYNC
+        sdo_write(other, 0x1800, 2, 1)  # synchronous, and nobody produces SYNC
         lvl, msg, _ = level_within(r, ERROR, "no SYNC on the bus")
         assert "synchronous every 1 SYNC" in msg and "TPDO1 transmission changed" in msg
-        other.sdo[0x1800][2].raw = 254
+        sdo_write(other, 0x1800, 2, 254)
         level_within(r, OK, "receiving from node 5")
     finally:
         net.disconnect()
@@ -715,7 +729,7 @@ def test_foreign_resolution_write_is_detected_and_the_scale_follows_the_device(r
     assert r.configured() and wait(lambda: r.reader.status()[0] == OK)
     net, other = third_party(r)
     try:
-        other.sdo[0x6000].raw = 1000  # 1 deg steps behind the reader's back
+        sdo_write(other, 0x6000, None, 1000)  # 1 deg steps behind the reader's back
         lvl, msg, kv = level_within(r, WARN, "resolution changed on the device: 0x6000 = 1000")
         assert "configured 10" in msg and r.reader.resolution == 1000
         n = len(r.samples)
@@ -723,12 +737,12 @@ def test_foreign_resolution_write_is_detected_and_the_scale_follows_the_device(r
         # no sample was ever published 100x too small: every one is within a 1 deg step of the truth
         assert all(abs(a - 12.34) <= 0.5 + 1e-9 and abs(b - 1.0) <= 0.5 + 1e-9 for a, b in r.samples), r.samples
         assert r.samples[-1] == pytest.approx((12.0, 1.0))
-        other.sdo[0x6000].raw = 10
+        sdo_write(other, 0x6000, None, 10)
         level_within(r, OK, "receiving from node 5")
         assert wait(lambda: r.samples[-1] == pytest.approx((12.34, 1.0)))
-        other.sdo[0x1017].raw = 200  # the heartbeat period the supervision expects
+        sdo_write(other, 0x1017, None, 200)  # the heartbeat period the supervision expects
         level_within(r, WARN, "producer heartbeat changed on the device: 0x1017 = 200 ms, configured 50 ms")
-        other.sdo[0x1017].raw = 50
+        sdo_write(other, 0x1017, None, 50)
         level_within(r, OK, "receiving from node 5")
     finally:
         net.disconnect()
