@@ -83,3 +83,26 @@ def test_recommended_settings_on_a_simulated_start_in_motion():
         q = estimate(trial.gyr, trial.acc, rate=trial.rate, algorithm="madgwick", nmni=True, **RECOMMENDED)
         assert np.all(np.isfinite(q[1:]))
         assert rob.inclination_rmse(q, trial) < 2.5
+
+
+def test_a_prefixed_name_is_unknown_on_the_full_node():
+    """``nmni`` is a parameter of nmni-fusion, so ``nmni.beta`` (the drop-ins' name) must not pass as known there."""
+    from rclpy.parameter import Parameter
+
+    from imu_driver.common.ros_testing import ros_context
+    from nmni_fusion.node import FusionNode
+
+    with ros_context() as ctx:
+        node = FusionNode(
+            "prefix_probe",
+            context=ctx,
+            parameter_overrides=[
+                Parameter("nmni.beta", value=0.3),
+                Parameter("qos_overrides./imu/data_raw.subscription.depth", value=10),
+            ],
+        )
+        try:
+            assert node.params.unknown == ["nmni.beta"]
+            assert node.get_parameter("beta").value == pytest.approx(RECOMMENDED["beta"])
+        finally:
+            node.destroy_node()

@@ -120,7 +120,9 @@ def unknown_overrides(node: Node, known: Iterable[str]) -> list[str]:
     """Parameter overrides given to the node (YAML, ``-p``) that no spec declares."""
     known = set(known) | {"use_sim_time", "qos_overrides"}
     overrides = getattr(node, "_parameter_overrides", {}) or {}
-    return sorted(k for k in overrides if k not in known and k.split(".")[0] not in known)
+    # only qos_overrides has sub-names (qos_overrides./topic.subscription.depth); any other dotted name must be
+    # declared as it is (the drop-ins' nmni.<name>), so nmni.beta is unknown on a node that declares nmni
+    return sorted(k for k in overrides if k not in known and k.split(".")[0] != "qos_overrides")
 
 
 def declare_spec(
