@@ -66,7 +66,8 @@ class FilterConfig:
         self.fp = K.PARAMS.pack(specs_used, nmni=int(nmni), improved=int(improved), n_bias=n_bias, window=n_win)
         #: ``fp`` with NMNI off: used for samples before the rate is known (a first sample with Δt = 0), so that no
         #: calibration runs with unresolved windows
-        self.fp_pending = K.PARAMS.pack(specs_used, nmni=0, improved=int(improved), n_bias=n_bias, window=n_win)
+        self.fp_pending = self.fp.copy()
+        K.params_view(self.fp_pending).nmni = 0
         #: ``fp`` as named fields (read-only use: tools and tests)
         self.record = K.params_view(self.fp)
         self.code = K.ALGO_CODES[algorithm]

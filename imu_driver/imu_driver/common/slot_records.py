@@ -156,12 +156,6 @@ class SpecRecord:
         """``{choice: code}`` of a string parameter with choices (the value its field holds)."""
         return dict(self._codes[name])
 
-    def offset(self, name: str) -> int:
-        """Byte offset of a field in the record."""
-        fields = self.dtype.fields
-        assert fields is not None
-        return int(fields[name][1])
-
     def pack(self, params, out: np.ndarray | None = None, **extra) -> np.ndarray:
         """The record of ``params`` (an instance of the spec, or a sequence with one instance per spec, missing
         specs at their defaults) in a flat int64 buffer (``out`` reused); ``extra``: the caller-resolved fields."""
