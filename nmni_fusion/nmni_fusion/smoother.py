@@ -25,12 +25,14 @@ Definition (what :func:`smooth` computes; ``test_smoother.py`` checks it against
 6. **Inclination refinement** (``incl_tau > 0``; after offlineVQF's inclination, Laidig & Seel 2023, with the
    passes' bias and a time alignment).  ``q_s`` = the fused estimate of step 5.  With ``g''`` = the gyro advanced by
    ``incl_advance`` samples (step 1's interpolation) and ``ω_s[k]`` = rotvec(``q_s[k-1]⁻¹ ⊗ q_s[k]``)/Δt
-   (``ω_s[0] = 0``), the residual rate ``r = g'' − ω_s`` is low-passed without phase (``b`` = zero-phase
+   (``r[0] = r[1]``: row 0 has no fused rate), the residual rate ``r = g'' − ω_s`` is low-passed without phase (``b`` = zero-phase
    Butterworth of ``r`` with ``bias_tau``; ``b = 0`` for ``bias_tau = 0``): the gyro bias the passes corrected.
    The gyro-only orientation ``q_I`` starts at ``q_s[0]`` and integrates ``g'' − b`` (sample ``k`` over
    ``[k-1, k]``, ``q ← normalise(q + ½ q ⊗ (0, ω) Δt)``).  The specific force in that frame, ``a_I = R(q_I) a``,
    is low-passed without phase (2nd-order Butterworth, cut-off ``√2/(2π·incl_tau)`` as VQF's tauAcc, run
-   forwards and then backwards, each pass started at the steady state of its first sample), and its direction
+   forwards and then backwards over the input padded with one row at each end, the mean of its first and of
+   its last τ seconds, each pass started at the steady state of its first row, the padding dropped again; the
+   bias low-pass the same), and its direction
    in the sensor frame, ``v = R(q_I)ᵀ LP(a_I)/|LP(a_I)|``, is the inclination: ``q = q_s ⊗ r`` with ``r`` the
    shortest rotation taking ``v`` to ``R(q_s)ᵀ u`` (``u`` = the world frame's up axis), which keeps ``q_s``'s
    heading.  A zero-phase filter passes a constant-rate drift of ``q_I`` without lag, so the window can be long
@@ -172,11 +174,21 @@ def _fill(x: np.ndarray, ok: np.ndarray) -> np.ndarray:
 
 
 def _zero_phase(x: np.ndarray, tau: float, dt: float) -> np.ndarray:
+    """The zero-phase Butterworth of ``x`` (N, m) over ``x`` padded with the mean of its first and of its last
+    ``tau`` seconds (one row each, dropped again), each pass started at the steady state of its first row: started
+    at a single sample, a filter with ``tau`` = 100 s would carry one sample taken in motion through the whole
+    recording."""
     from . import kernels as K
 
-    out = np.empty_like(x)
-    K.butter_filtfilt(np.ascontiguousarray(x, dtype=np.float64), float(tau), float(dt), out)
-    return out
+    x = np.asarray(x, dtype=np.float64)
+    n = x.shape[0]
+    if n == 0:
+        return x.copy()
+    w = int(min(n, max(1, round(float(tau) / float(dt)))))
+    xp = np.ascontiguousarray(np.vstack([np.mean(x[:w], axis=0), x, np.mean(x[n - w :], axis=0)]))
+    out = np.empty_like(xp)
+    K.butter_filtfilt(xp, float(tau), float(dt), out)
+    return np.ascontiguousarray(out[1:-1])
 
 
 def refine_inclination(
@@ -204,7 +216,13 @@ def refine_inclination(
         return out
     ws = np.zeros_like(g)
     ws[1:] = quat_to_rotvec(quat_mul(quat_conj(qs[:-1]), qs[1:])) / dt
-    b = _zero_phase(_fill(np.where(ok[:, None], g - ws, 0.0), ok), bias_tau, dt) if bias_tau > 0.0 else np.zeros_like(g)
+    # row 0 has no fused rate (the strapdown does not integrate it): its residual is taken from row 1, else a
+    # recording that starts in motion would put its first gyro rate into the bias for ~bias_tau
+    rok = ok.copy()
+    rok[0] = ok[0] and len(ok) == 1
+    if not rok.any():
+        rok = ok
+    b = _zero_phase(_fill(np.where(rok[:, None], g - ws, 0.0), rok), bias_tau, dt) if bias_tau > 0.0 else np.zeros_like(g)
     w = np.where(ok[:, None], g - b, ws)
     qi = np.empty_like(qs)
     K.strapdown(np.ascontiguousarray(qs[0]), np.ascontiguousarray(w), dt, qi)

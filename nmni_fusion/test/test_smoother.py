@@ -61,7 +61,8 @@ def _advance_def(gyr, a):
 
 
 def _zero_phase_def(x, tau, dt):
-    """Docstring step 6's low-pass in direct form I: history of each pass = its first sample (steady state)."""
+    """Docstring step 6's low-pass in direct form I over the input padded with the mean of its first and last
+    ``tau`` seconds; history of each pass = its first row (steady state)."""
     fc = np.sqrt(2.0) / (2.0 * np.pi * tau)
     c = np.tan(np.pi * fc * dt)
     d = c * c + np.sqrt(2.0) * c + 1.0
@@ -76,7 +77,9 @@ def _zero_phase_def(x, tau, dt):
             x2, x1, y2, y1 = x1, u[i], y1, y[i]
         return y
 
-    return np.stack([one(one(x[:, j])[::-1])[::-1] for j in range(x.shape[1])], axis=1)
+    w = int(min(len(x), max(1, round(tau / dt))))
+    xp = np.vstack([np.mean(x[:w], axis=0), x, np.mean(x[len(x) - w :], axis=0)])
+    return np.stack([one(one(xp[:, j])[::-1])[::-1] for j in range(x.shape[1])], axis=1)[1:-1]
 
 
 def _refine_def(gyr, acc, qs, tau, adv, btau, up=(0.0, 0.0, 1.0)):
@@ -90,6 +93,7 @@ def _refine_def(gyr, acc, qs, tau, adv, btau, up=(0.0, 0.0, 1.0)):
         s = np.linalg.norm(d[1:])
         if s > 0:
             ws[k] = d[1:] / s * 2.0 * np.arctan2(s, d[0]) / dt
+    ws[0] = g[0] - (g[1] - ws[1])  # r[0] = r[1]
     b = _zero_phase_def(g - ws, btau, dt) if btau > 0 else 0.0 * g
     w = g - b
     qi = np.empty((n, 4))
@@ -255,3 +259,33 @@ def test_smoother_bad_input_is_skipped_and_params_validated():
         smooth(gyr, acc, None, RATE, bogus=1.0, **KW)
     with pytest.raises(ParamError, match="rate"):
         smooth(gyr, acc, None, float("nan"), **KW)
+
+
+def test_smoother_started_in_motion_is_not_worse_than_its_forward_pass():
+    """A recording that starts mid-motion (a robot switched on while moving): the first gyro rate is not a rest
+    rate, and the refinement's slow bias low-pass must not start from it (it would carry it for ~bias_tau)."""
+    gyr, acc, _, q_ref = motion(n=9000, rest=500)
+    cut = 1500  # 10 s into the rotation
+    gyr, acc, q_ref = gyr[cut:], acc[cut:], q_ref[cut:]
+    assert np.linalg.norm(gyr[0]) > 0.3  # really in motion at the first sample
+    full = smooth_full(gyr, acc, None, RATE, **KW)
+    skip = int(5 * RATE)
+
+    def rms(q):
+        return float(np.sqrt(np.mean(_incl_deg(q, q_ref)[skip:] ** 2)))
+
+    e_s, e_f = rms(full["q"]), rms(full["q_forward"])
+    assert np.all(np.isfinite(full["q"])) and e_s <= 1.05 * e_f, (e_s, e_f)
+
+
+def test_zero_phase_low_pass_does_not_start_from_one_sample():
+    from nmni_fusion.smoother import _zero_phase
+
+    dt = 1.0 / 285.714
+    x = np.tile([0.5, -0.2, 0.1], (40000, 1))
+    x[0] = [3.0, 3.0, 3.0]  # one sample taken in motion
+    y = _zero_phase(x, 100.0, dt)
+    # the padding averages the first 100 s: the spike weighs 1/28571 (started at it, the whole output moved ~1)
+    assert np.max(np.abs(y - x[1])) < 1e-3
+    c = np.tile([0.5, -0.2, 0.1], (500, 1))
+    assert np.allclose(_zero_phase(c, 4.0, dt), c, atol=1e-12)
