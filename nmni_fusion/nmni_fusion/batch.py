@@ -29,6 +29,12 @@ VARIANTS = [
     ("nmni_madgwick", dict(algorithm="madgwick", nmni=True), _M, "NMNI-Madgwick, thesis β = 0.40"),
     ("madgwick_b0.04", dict(algorithm="madgwick", nmni=False, beta=0.04), _M, "Madgwick, raw gyro, β = 0.04"),
     ("nmni_madgwick_b0.04", dict(algorithm="madgwick", nmni=True, beta=0.04), _M, "NMNI-Madgwick, β = 0.04"),
+    (
+        "madgwick_published",
+        dict(algorithm="madgwick", nmni=False, acc_gradient="published", mag_gradient="published"),
+        _M,
+        "Madgwick, raw gyro, thesis β = 0.40, Madgwick (2010)'s closed-form gradient (ahrs, imu_tools)",
+    ),
     ("mahony", dict(algorithm="mahony", nmni=False), _M, "Mahony, raw gyro, thesis Kp/Ki"),
     ("nmni_mahony", dict(algorithm="mahony", nmni=True), _M, "NMNI-Mahony, thesis Kp/Ki"),
     ("complementary", dict(algorithm="complementary", nmni=False), _M, "complementary α = 0.98, raw gyro"),

@@ -192,6 +192,9 @@ MADGWICK_DEFAULTS = dict(
     world_frame_id="odom",
     world_frame="enu",
     beta=0.1,
+    # imu_tools' madgwickAHRSupdate(IMU): Madgwick (2010)'s closed forms
+    acc_gradient="published",
+    mag_gradient="published",
     orientation_stddev=0.0,
     constant_dt=0.0,
 )

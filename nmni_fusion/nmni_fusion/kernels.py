@@ -81,11 +81,15 @@ STARTUP_MODES = PARAMS.codes("nmni_startup")
 STARTUP_FIRST_REST, STARTUP_THESIS = STARTUP_MODES["first_rest"], STARTUP_MODES["rest_at_power_up"]
 #: Madgwick 9D magnetometer gradient forms (``p.mag_gradient``)
 MAG_FORMS = PARAMS.codes("mag_gradient")
-MAG_PUBLISHED, MAG_TANGENTIAL, MAG_IMU_TOOLS_ENU = (
+MAG_GENERAL, MAG_PUBLISHED, MAG_TANGENTIAL, MAG_IMU_TOOLS_ENU = (
+    MAG_FORMS["general"],
     MAG_FORMS["published"],
     MAG_FORMS["tangential"],
     MAG_FORMS["imu_tools_enu"],
 )
+#: Madgwick accelerometer gradient forms (``p.acc_gradient``)
+ACC_FORMS = PARAMS.codes("acc_gradient")
+ACC_GENERAL, ACC_PUBLISHED = ACC_FORMS["general"], ACC_FORMS["published"]
 #: Kalman process models (``p.kalman_form``)
 KF_FORMS = PARAMS.codes("kalman_form")
 KF_RATE_INPUT, KF_NO_INPUT = KF_FORMS["rate_input"], KF_FORMS["no_input"]
@@ -794,6 +798,33 @@ def _mag_tangential(w, x, y, z, mx, my, mz):
 
 
 @njit(cache=True, inline="always")
+def _gd_general(w, x, y, z, vx, vy, vz, sx, sy, sz):
+    """Jᵀf of f = q⁻¹ ⊗ (0, v) ⊗ q − s without the unit-norm substitution (thesis eq. II.29-II.30 as printed):
+    ∇ ½|f|² = 2|v|²|q|² q + 2 (0, v) ⊗ q ⊗ (0, s).  Right-multiplying q by a mounting r (and s by r*·r) maps it to
+    ∇ ⊗ r, so its norm, and the normalised step, do not depend on the mounting."""
+    # p = (0, v) ⊗ q
+    pw = -(vx * x + vy * y + vz * z)
+    px = w * vx + vy * z - vz * y
+    py = w * vy + vz * x - vx * z
+    pz = w * vz + vx * y - vy * x
+    c = 2.0 * (vx * vx + vy * vy + vz * vz) * (w * w + x * x + y * y + z * z)
+    return (
+        c * w + 2.0 * (-(px * sx + py * sy + pz * sz)),
+        c * x + 2.0 * (pw * sx + py * sz - pz * sy),
+        c * y + 2.0 * (pw * sy + pz * sx - px * sz),
+        c * z + 2.0 * (pw * sz + px * sy - py * sx),
+    )
+
+
+@njit(cache=True, inline="always")
+def _mag_general(w, x, y, z, mx, my, mz):
+    """Magnetometer rows in the general form (:func:`_gd_general`) with b = (0, b_h, b_z) in ENU, b_h = √(h_x² +
+    h_y²), b_z = h_z, h = q ⊗ m̂ ⊗ q*."""
+    hx, hy, hz = _rot(w, x, y, z, mx, my, mz)
+    return _gd_general(w, x, y, z, 0.0, math.sqrt(hx * hx + hy * hy), hz, mx, my, mz)
+
+
+@njit(cache=True, inline="always")
 def _madgwick(q, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc, use_mag, p, dt):
     """Madgwick (2010) step on the quaternion view ``q`` with :class:`MadgwickP` ``p``:
     q̇ = ½ q ⊗ ω − β ∇f/|∇f|."""
@@ -803,35 +834,41 @@ def _madgwick(q, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc, use_mag, p, dt):
     z = q[3]
     dw, dx, dy, dz = _qdot(w, x, y, z, gx, gy, gz)
     if use_acc:
-        # gradient of ½|Rᵀ e_z − â|² (Madgwick 2010, IMU form)
-        ww = w * w
-        xx = x * x
-        yy = y * y
-        zz = z * z
-        s0 = 4.0 * w * yy + 2.0 * y * ax + 4.0 * w * xx - 2.0 * x * ay
-        s1 = (
-            4.0 * x * zz
-            - 2.0 * z * ax
-            + 4.0 * ww * x
-            - 2.0 * w * ay
-            - 4.0 * x
-            + 8.0 * x * xx
-            + 8.0 * x * yy
-            + 4.0 * x * az
-        )
-        s2 = (
-            4.0 * ww * y
-            + 2.0 * w * ax
-            + 4.0 * y * zz
-            - 2.0 * z * ay
-            - 4.0 * y
-            + 8.0 * y * xx
-            + 8.0 * y * yy
-            + 4.0 * y * az
-        )
-        s3 = 4.0 * xx * z - 2.0 * x * ax + 4.0 * yy * z - 2.0 * y * ay
+        if p.acc_gradient == ACC_GENERAL:
+            # gradient of ½|q⁻¹ ⊗ e_z ⊗ q − â|² (thesis eq. II.29-II.30, no substitution)
+            s0, s1, s2, s3 = _gd_general(w, x, y, z, 0.0, 0.0, 1.0, ax, ay, az)
+        else:
+            # gradient of ½|Rᵀ e_z − â|² (Madgwick 2010, IMU form: |q| = 1 substituted)
+            ww = w * w
+            xx = x * x
+            yy = y * y
+            zz = z * z
+            s0 = 4.0 * w * yy + 2.0 * y * ax + 4.0 * w * xx - 2.0 * x * ay
+            s1 = (
+                4.0 * x * zz
+                - 2.0 * z * ax
+                + 4.0 * ww * x
+                - 2.0 * w * ay
+                - 4.0 * x
+                + 8.0 * x * xx
+                + 8.0 * x * yy
+                + 4.0 * x * az
+            )
+            s2 = (
+                4.0 * ww * y
+                + 2.0 * w * ax
+                + 4.0 * y * zz
+                - 2.0 * z * ay
+                - 4.0 * y
+                + 8.0 * y * xx
+                + 8.0 * y * yy
+                + 4.0 * y * az
+            )
+            s3 = 4.0 * xx * z - 2.0 * x * ax + 4.0 * yy * z - 2.0 * y * ay
         if use_mag:
-            if p.mag_gradient == MAG_TANGENTIAL:
+            if p.mag_gradient == MAG_GENERAL:
+                m0, m1, m2, m3 = _mag_general(w, x, y, z, mx, my, mz)
+            elif p.mag_gradient == MAG_TANGENTIAL:
                 m0, m1, m2, m3 = _mag_tangential(w, x, y, z, mx, my, mz)
             elif p.mag_gradient == MAG_IMU_TOOLS_ENU:
                 m0, m1, m2, m3 = _mag_imu_tools_enu(w, x, y, z, mx, my, mz)

@@ -87,14 +87,24 @@ class NmniParams(ParamSpec):
 @dataclass(frozen=True)
 class MadgwickParams(ParamSpec):
     beta: float = param(0.40, "Madgwick gradient-descent gain β", unit="rad/s", min=0.0, max=10.0)
+    acc_gradient: str = param(
+        "general",
+        "accelerometer gradient: 'general' = Jᵀf of f = q⁻¹ ⊗ (0, e_z) ⊗ q − â "
+        "(thesis eq. II.29-II.30 as printed; the same error in every mounting); "
+        "'published' = Madgwick (2010)'s closed form with |q| = 1 substituted "
+        "(ahrs, imu_tools; its part along q, and so its step, depend on the mounting)",
+        choices=("general", "published"),
+    )
     mag_gradient: str = param(
-        "published",
-        "9D magnetometer gradient: 'published' = Madgwick (2010) Jᵀf_b with "
+        "general",
+        "9D magnetometer gradient: 'general' = Jᵀf_b of f_b = q⁻¹ ⊗ (0, b) ⊗ q − m̂ with "
+        "b = (0, b_h, b_z) in ENU (thesis eq. II.29-II.30 as printed; mounting-"
+        "independent); 'published' = Madgwick (2010) Jᵀf_b with "
         "b = (b_x, 0, b_z) in the report's x-north frame (= ahrs, imu_tools "
         "'nwu'); 'imu_tools_enu' = the same Jᵀf_b with b on the ENU north axis "
         "(imu_tools 'enu'); 'tangential' = the suite's earlier form (radial "
         "part dropped)",
-        choices=("published", "imu_tools_enu", "tangential"),
+        choices=("general", "published", "imu_tools_enu", "tangential"),
     )
 
 

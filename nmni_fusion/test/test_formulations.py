@@ -83,8 +83,12 @@ def imu_tools_marg(q, gyr, acc, mag, gain, dt, world_frame):
 
 
 # ---- the suite's kernel, one step from a given state ------------------------------------------------------
+#: Madgwick (2010)'s closed forms, the ones ahrs and imu_tools implement (the suite's default is the general form)
+PUBLISHED = dict(acc_gradient="published", mag_gradient="published")
+
+
 def kernel_step(q, gyr, acc, mag, beta, dt, **params):
-    cfg = make_config("madgwick", nmni=False, beta=beta, **params)
+    cfg = make_config("madgwick", nmni=False, beta=beta, **{**PUBLISHED, **params})
     st = np.zeros(K.STATE_SIZE)
     s = K.state_views(st)
     s.q[:] = q
@@ -116,7 +120,7 @@ def _cases(n, seed):
 def test_madgwick_9d_matches_ahrs_and_imu_tools_step():
     worst_ahrs = worst_it = worst_enu = 0.0
     for q, gyr, acc, mag, beta, dt in _cases(300, 1):
-        ours = kernel_step(q, gyr, acc, mag, beta, dt)  # mag_gradient='published' (default)
+        ours = kernel_step(q, gyr, acc, mag, beta, dt)  # PUBLISHED
         qn = quat_mul(quat_conj(R_NWU_TO_ENU), q)
         ref = quat_mul(
             R_NWU_TO_ENU, ahrs_filters.Madgwick(gain=beta, Dt=dt).updateMARG(qn, gyr=gyr, acc=acc, mag=mag, dt=dt)
@@ -163,6 +167,66 @@ def test_issue_example_step_and_the_tangential_option():
 def test_mag_gradient_validated():
     with pytest.raises(ValueError, match="mag_gradient"):
         make_config("madgwick", nmni=False, mag_gradient="radial")
+    with pytest.raises(ValueError, match="acc_gradient"):
+        make_config("madgwick", nmni=False, acc_gradient="tangential")
+
+
+def _general_step_def(q, gyr, acc, mag, beta, dt):
+    """Thesis eq. II.27-II.32 with II.29's F = (q⁻¹ ⊗ E_a ⊗ q − â; q⁻¹ ⊗ E_m ⊗ q − m̂) as printed, its Jacobian
+    taken numerically (central differences of ½|F|² in R⁴), E_m = (0, 0, b_h, b_z) in ENU from h = q ⊗ m̂ ⊗ q*."""
+    def rotT(qq, v):  # q⁻¹ ⊗ (0, v) ⊗ q without normalisation (q* for the inverse, as the unit case)
+        return quat_mul(quat_mul(quat_conj(qq), np.array([0.0, *v])), qq)[1:]
+
+    a = acc / np.linalg.norm(acc)
+    rows = [(np.array([0.0, 0.0, 1.0]), a)]
+    if mag is not None:
+        m = mag / np.linalg.norm(mag)
+        h = quat_rotate(q, m)
+        rows.append((np.array([0.0, math.hypot(h[0], h[1]), h[2]]), m))
+
+    def obj(qq):
+        return 0.5 * sum(float(np.sum((rotT(qq, v) - s) ** 2)) for v, s in rows)
+
+    grad = np.array([(obj(q + e) - obj(q - e)) / 2e-7 for e in np.eye(4) * 1e-7])
+    qdot = 0.5 * quat_mul(q, np.array([0.0, *gyr])) - beta * grad / np.linalg.norm(grad)
+    out = q + qdot * dt
+    return out / np.linalg.norm(out)
+
+
+def test_general_gradient_is_the_thesis_equation():
+    """The default form (acc_gradient / mag_gradient 'general') is eq. II.29-II.30 as printed: one kernel step
+    against the step written from the equations with a numerical Jacobian, 6D and 9D."""
+    worst = 0.0
+    for q, gyr, acc, mag, beta, dt in _cases(100, 3):
+        for m in (None, mag):
+            ours = kernel_step(q, gyr, acc, m, beta, dt, acc_gradient="general", mag_gradient="general")
+            worst = max(worst, np.abs(ours - _general_step_def(q, gyr, acc, m, beta, dt)).max())
+    assert worst < 1e-6, worst  # the numerical Jacobian's rounding (1e-7 steps)
+    # and the defaults are that form
+    assert make_config("madgwick", nmni=False).record.acc_gradient == K.ACC_GENERAL
+    assert make_config("madgwick", nmni=False).record.mag_gradient == K.MAG_GENERAL
+
+
+def test_general_gradient_step_does_not_depend_on_the_mounting():
+    """The same physical step in every mounting: with q' = q ⊗ r and sensor vectors rotated by r, the general form's
+    step is the old step ⊗ r (to rounding); the published closed form's is not (its part along q changes)."""
+    from imu_driver.common.quaternion import quat_from_axis_angle
+
+    rng = np.random.default_rng(5)
+    worst = {"general": 0.0, "published": 0.0}
+    for q, gyr, acc, mag, beta, dt in _cases(60, 4):
+        r = quat_from_axis_angle(rng.normal(size=3) / 1.7, np.array(rng.uniform(0.5, 3.0)))
+        r = r / np.linalg.norm(r)
+        ri = quat_conj(r)
+        g2, a2, m2 = (quat_rotate(ri, v) for v in (gyr, acc, mag))
+        for form in worst:
+            kw = dict(acc_gradient=form, mag_gradient=form)
+            for mm, mm2 in ((None, None), (mag, m2)):
+                ref = quat_mul(kernel_step(q, gyr, acc, mm, beta, dt, **kw), r)
+                got = kernel_step(quat_mul(q, r), g2, a2, mm2, beta, dt, **kw)
+                got = got * np.sign(np.dot(got, ref))
+                worst[form] = max(worst[form], np.abs(got - ref).max())
+    assert worst["general"] < 1e-12 and worst["published"] > 1e-5, worst
 
 
 # ---- Kalman (angle + bias): the thesis' II.4-II.15 and the rate-input form, against the matrix equations -------
@@ -223,8 +287,10 @@ def test_madgwick_9d_sequence_matches_ahrs():
     acc = quat_rotate(quat_conj(q_true), np.array([0.0, 0.0, 9.81])) + rng.normal(0, 0.2, (n, 3))
     mag = quat_rotate(quat_conj(q_true), np.array([0.0, 19.0, -45.0])) + rng.normal(0, 1.0, (n, 3))
     gyr = omega + rng.normal(0, 0.01, (n, 3)) + np.array([0.01, -0.02, 0.015])
-    ours = estimate(gyr, acc, mag, rate=1.0 / dt, algorithm="madgwick", nmni=False, beta=0.1)
-    tang = estimate(gyr, acc, mag, rate=1.0 / dt, algorithm="madgwick", nmni=False, beta=0.1, mag_gradient="tangential")
+    ours = estimate(gyr, acc, mag, rate=1.0 / dt, algorithm="madgwick", nmni=False, beta=0.1, **PUBLISHED)
+    tang = estimate(
+        gyr, acc, mag, rate=1.0 / dt, algorithm="madgwick", nmni=False, beta=0.1, **dict(PUBLISHED, mag_gradient="tangential")
+    )
     f = ahrs_filters.Madgwick(gain=0.1, Dt=dt)
     qn = quat_mul(quat_conj(R_NWU_TO_ENU), ours[0])
     ref = [ours[0]]
