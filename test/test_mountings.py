@@ -5,10 +5,11 @@ A simulated LSM9DS1 scene with exact truth (ptu_reference.evaluation.robustness.
 mounting (robustness.mount: the sensor data in the new frame, the truth q ⊗ q_mount), and every filter runs on it:
 
 * Madgwick, Mahony, their NMNI and improved variants give the same inclination error in every axis-aligned
-  mounting of this gentle scene within 0.05° and stay close under random orientations.  Mahony and the improved
-  variants do not name an axis; Madgwick's published gradient has a part along q that depends on the mounting
-  and enters its normalisation, which shows on BROAD's faster motion (test_robustness.py checks the mounting
-  spread of every variant in benchmarks/results/robustness.json);
+  mounting of this gentle scene within 0.05° and stay close under random orientations.  None of them names an
+  axis (Madgwick's gradient in the thesis' general form; Madgwick (2010)'s closed form, the option
+  acc_gradient='published', has a part along q that depends on the mounting and enters its normalisation, which
+  shows on BROAD's faster motion: test_robustness.py checks the mounting spread of every variant in
+  benchmarks/results/robustness.json);
 * complementary and Kalman in their default quaternion form give the same error in every mounting, and on end they
   are at least as good as the thesis' Euler form (kept as an option; singular at pitch ±90° by construction).
 """

@@ -177,3 +177,19 @@ def test_issue15_no_group_more_than_10_percent_behind_vqf(trials):
         bound = {("6d", "tapping"): 1.13}
         bad = {g: round(r, 3) for g, r in worst.items() if r > bound.get((mode, g), 1.10)}
         assert not bad, (mode, alg, bad)
+
+
+@pytest.mark.slow
+def test_smoother_never_worse_than_the_causal_filter_it_smooths_on_any_trial(trials):
+    """Every BROAD trial, the shipped settings (improved NMNI-Madgwick, β 0.02, neutral timing): the offline smoother's
+    6D inclination and 9D total RMSE at most 1.05 x the causal filter's (measured worst: 0.96 and 0.99)."""
+    kw = dict(algorithm="madgwick", nmni=True, variant="improved", beta=0.02)
+    worse = {}
+    for t in trials:
+        for mode, metric in (("6d", "inclination_rmse_deg"), ("9d", "total_rmse_deg")):
+            m = t.mag if mode == "9d" else None
+            causal = broad.trial_metrics(estimate(t.gyr, t.acc, m, t.rate, **kw), t, mode)[metric]
+            smooth = broad.trial_metrics(estimate(t.gyr, t.acc, m, t.rate, offline=True, **kw), t, mode)[metric]
+            if smooth > 1.05 * causal:
+                worse[(t.name, mode)] = (round(smooth, 3), round(causal, 3))
+    assert not worse, worse

@@ -56,10 +56,14 @@ ABOVE_UNIMPROVED = {
     ("nmni_mahony_improved", "power_up_in_motion"): 1.2829,
 }
 #: Variants whose error does not depend on the mounting (full run, broad_mountings: within 0.05°) and those whose
-#: error does: Madgwick's published IMU gradient (the report's polynomial form of Rᵀ(q)) has a part along q that
-#: depends on the mounting, so its normalised step β ∇f/|∇f| does too.
+#: error does: Madgwick (2010)'s closed-form gradient (acc_gradient='published', the form of ahrs and imu_tools)
+#: substitutes |q| = 1, which changes ∇f only along q, but that part enters the normalised step β ∇f/|∇f|.
 MOUNTING_INVARIANT = {
     "vqf",
+    "madgwick",
+    "nmni_madgwick",
+    "madgwick_b0.04",
+    "nmni_madgwick_b0.04",
     "mahony",
     "nmni_mahony",
     "complementary",
@@ -70,7 +74,7 @@ MOUNTING_INVARIANT = {
     "nmni_mahony_improved",
     "nmni_madgwick_smoother",
 }
-MOUNTING_DEPENDENT = {"madgwick", "nmni_madgwick", "madgwick_b0.04", "nmni_madgwick_b0.04"}
+MOUNTING_DEPENDENT = {"madgwick_published"}
 
 
 def _need_vqf():
@@ -248,7 +252,7 @@ def test_results_file_covers_every_condition_and_variant():
 
 def test_results_file_frame_invariant_filters_same_error_in_every_mounting():
     """In the full run, the frame-invariant filters' figures change by at most 0.05° over the 24 mountings of any
-    BROAD trial; the published Madgwick gradient's do change (the docs say so)."""
+    BROAD trial; Madgwick (2010)'s closed-form gradient's do change (the docs say so)."""
     m = _results()["figures"]
     assert MOUNTING_INVARIANT | MOUNTING_DEPENDENT == set(m["variants"])  # every variant is classified
     for v in MOUNTING_INVARIANT:

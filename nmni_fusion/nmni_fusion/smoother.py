@@ -10,15 +10,15 @@ Definition (what :func:`smooth` computes; ``test_smoother.py`` checks it against
    e.g. with ``a = 0.5`` the interval gets the rate of its right end ``(ω_k + ω_{k+1})/2``, i.e. the gyro signal
    is advanced half a sample against the accelerometer (and the reference); the default is 0 (neutral), BROAD's IMU profile 1.  Only
    an offline method can do this (it needs the next sample).
-2. **Forward pass.** ``q_f = estimate(g', acc, mag)``: the causal filter, unchanged.
+2. **Forward pass.** ``q_f = estimate(g', acc)``: the causal filter (6D), unchanged.
 3. **Backward pass.** The same causal filter on the time-reversed recording: row ``j`` of the reversed input
-   is ``(-g'[N-j], acc[N-1-j], mag[N-1-j])`` (``-g'[N-1]`` for ``j = 0``), so interval ``[k, k+1]`` is
+   is ``(-g'[N-j], acc[N-1-j])`` (``-g'[N-1]`` for ``j = 0``), so interval ``[k, k+1]`` is
    integrated with the same sample ``g'[k+1]`` in both passes; its output, reversed again, is ``q_b``.  The
    backward pass starts (and calibrates NMNI) on the recording's final rest, so it is accurate where the
    forward pass is still converging, and vice versa.
-4. **Heading alignment (6D only).** Without a magnetometer both passes have an arbitrary heading: ``q_b`` is
-   rotated about the world vertical by the circular mean of the heading of ``q_f ⊗ q_b⁻¹`` over the samples
-   where both are valid.  9D passes share the magnetic north and are not rotated.
+4. **Heading alignment.** The passes run without the magnetometer (in 9D too, see step 7), so both have an
+   arbitrary heading: ``q_b`` is rotated about the world vertical by the circular mean of the heading of
+   ``q_f ⊗ q_b⁻¹`` over the samples where both are valid.
 5. **Fusion.** ``q = normalise(q_f + s·q_b)`` with ``s = sign(q_f·q_b)`` (the chordal mean = the slerp
    midpoint of the two estimates).  Where only one pass is defined (NaN rows before the first/after the last
    valid sample) that pass is used; where neither is, the row is NaN.
@@ -40,8 +40,21 @@ Definition (what :func:`smooth` computes; ``test_smoother.py`` checks it against
    (or zero) gyro or accelerometer sample follow ``q_s``'s rate, and their ``r`` and ``a_I`` are interpolated
    from the neighbouring valid rows; NaN rows of ``q_s`` stay NaN.
 
-With ``variant='improved'`` both passes run with ``output_lead = 0`` (the time alignment is step 1's job) and
-``mag_tau_clean = 0`` (one heading time constant, mag_tau) unless they are given.  Non-finite input rows are
+7. **Magnetic heading (9D).** Two 9D runs of the same filter (the gyro of step 1, the magnetometer too): ``q_m`` =
+   the causal filter being smoothed, and ``q_mb`` = the same filter on the time-reversed recording (step 3's
+   reversal).  Their headings against the refined 6D estimate ``q`` (the twist about the up axis of
+   ``q_m ⊗ q⁻¹``, unwrapped, and the same for ``q_mb``, brought onto the same turn) are ``ψ_f`` and ``ψ_b``.
+   Where the two agree they are averaged, where they disagree the causal one is kept: ``D`` = |zero-phase LP of
+   ``ψ_b − ψ_f``| (step 6's Butterworth, τ = ``heading_window``/2), its running maximum over ±``heading_window``
+   (on a 0.1 s grid), and ``w = ½·clip((heading_disagree − D)/(heading_disagree − heading_agree), 0, 1)``;
+   ``ψ = LP(ψ_f + w (ψ_b − ψ_f))`` with ``heading_tau`` and ``q ← Rz(ψ) ⊗ q``.  So the output has the
+   smoother's inclination and short-term heading and the magnetic heading of the causal filter, or of both
+   runs where they agree: a backward run starts on the recording's last field, which may be disturbed, and
+   where it then disagrees with the causal filter it is not used (rows where anything is not finite are
+   interpolated; ``heading_tau = 0``: ψ unfiltered).
+
+With ``variant='improved'`` both passes run with ``output_lead = 0`` (the time alignment is step 1's job) unless it
+is given.  Non-finite input rows are
 skipped by both passes exactly as :func:`nmni_fusion.batch.estimate` skips them (the interpolation of step 1
 makes the neighbouring row non-finite too, so it is skipped as well); so are rows with an implausible finite
 value (:func:`smooth_full`'s ``plausibility``; without one, beyond the widest MEMS ranges), counted once.
@@ -53,6 +66,7 @@ and default to 0 (neutral); BROAD's IMU (1 and 0.75 sample) and the simulated LS
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -103,6 +117,38 @@ class SmootherParams(ParamSpec):
         min=-5.0,
         max=5.0,
     )
+    heading_tau: float = param(
+        20.0,
+        "offline smoother, 9D: time constant of the zero-phase low-pass of the 9D "
+        "filter's heading against the smoothed 6D estimate (step 7; 0 = unfiltered)",
+        unit="s",
+        min=0.0,
+        max=1e4,
+    )
+    heading_agree: float = param(
+        1.0,
+        "offline smoother, 9D: heading difference of the forward and backward 9D runs "
+        "below which both are averaged (step 7)",
+        unit="deg",
+        min=0.0,
+        max=180.0,
+    )
+    heading_disagree: float = param(
+        3.0,
+        "offline smoother, 9D: heading difference of the forward and backward 9D runs "
+        "above which only the causal (forward) one is used (step 7; > heading_agree)",
+        unit="deg",
+        min=0.0,
+        max=180.0,
+    )
+    heading_window: float = param(
+        10.0,
+        "offline smoother, 9D: half-width of the window over which the largest "
+        "forward/backward heading difference decides (step 7)",
+        unit="s",
+        min=0.0,
+        max=1e4,
+    )
     bias_tau: float = param(
         100.0,
         "offline smoother: time constant of the zero-phase low-pass of the residual rate "
@@ -151,6 +197,60 @@ def _heading_align(qf: np.ndarray, qb: np.ndarray) -> tuple[np.ndarray, float]:
     off = float(np.arctan2(np.sum(np.sin(h)), np.sum(np.cos(h))))
     qz = quat_from_axis_angle(np.array([0.0, 0.0, 1.0]), np.array(off))
     return quat_mul(qz, qb), off
+
+
+def _twist(qm: np.ndarray, q: np.ndarray, up: np.ndarray) -> np.ndarray:
+    """The rotation angle about ``up`` of ``qm ⊗ q⁻¹`` per row (rad, not unwrapped)."""
+    d = quat_mul(qm, quat_conj(q))
+    d = np.where(d[:, :1] < 0, -d, d)
+    return 2.0 * np.arctan2(d[:, 1:] @ up, d[:, 0])
+
+
+def _running_max(x: np.ndarray, half: float, dt: float) -> np.ndarray:
+    """Running maximum of ``x`` over ±``half`` seconds, on a 0.1 s grid (block maxima, then a window over blocks)."""
+    k = max(1, int(round(0.1 / dt)))
+    nb = -(-len(x) // k)
+    blocks = np.concatenate([x, np.full(nb * k - len(x), x[-1])]).reshape(nb, k).max(axis=1)
+    h = int(round(half / (k * dt)))
+    if h > 0:
+        padded = np.concatenate([np.full(h, blocks[0]), blocks, np.full(h, blocks[-1])])
+        blocks = np.lib.stride_tricks.sliding_window_view(padded, 2 * h + 1).max(axis=1)
+    return np.repeat(blocks, k)[: len(x)]
+
+
+def _magnetic_heading(q: np.ndarray, qm: np.ndarray, qmb: np.ndarray, up: np.ndarray, sp, dt: float) -> np.ndarray:
+    """Step 7: ``q`` rotated about the world's up axis by the zero-phase low-passed heading of the 9D runs."""
+    ok = np.all(np.isfinite(q), axis=1) & np.all(np.isfinite(qm), axis=1) & np.all(np.isfinite(qmb), axis=1)
+    if not ok.any():
+        return q.copy()
+    pf = np.unwrap(_twist(qm[ok], q[ok], up))
+    pb = np.unwrap(_twist(qmb[ok], q[ok], up))
+    pb += 2.0 * np.pi * np.round(np.median(pf - pb) / (2.0 * np.pi))  # the same turn
+    pf = _fill(_scatter(pf, ok), ok)[:, 0]
+    pb = _fill(_scatter(pb, ok), ok)[:, 0]
+    diff = (
+        np.abs(_zero_phase((pb - pf)[:, None], 0.5 * sp.heading_window, dt)[:, 0])
+        if sp.heading_window > 0
+        else np.abs(pb - pf)
+    )
+    diff = _running_max(diff, sp.heading_window, dt)
+    lo, hi = math.radians(sp.heading_agree), math.radians(max(sp.heading_disagree, sp.heading_agree + 1e-9))
+    w = 0.5 * np.clip((hi - diff) / (hi - lo), 0.0, 1.0)
+    psi = (pf + w * (pb - pf))[:, None]
+    if sp.heading_tau > 0.0:
+        psi = _zero_phase(psi, sp.heading_tau, dt)
+    rz = quat_from_axis_angle(np.asarray(up, dtype=np.float64), psi[:, 0])
+    out = quat_mul(rz, np.where(np.isfinite(q), q, 1.0))
+    out = out / np.linalg.norm(out, axis=1, keepdims=True)
+    out[~np.all(np.isfinite(q), axis=1)] = np.nan
+    return out
+
+
+def _scatter(v: np.ndarray, ok: np.ndarray) -> np.ndarray:
+    """(N, 1) with ``v`` at the rows where ``ok`` (0 elsewhere)."""
+    out = np.zeros((ok.shape[0], 1))
+    out[ok, 0] = v
+    return out
 
 
 def _fuse(qf: np.ndarray, qb: np.ndarray) -> np.ndarray:
@@ -222,7 +322,11 @@ def refine_inclination(
     rok[0] = ok[0] and len(ok) == 1
     if not rok.any():
         rok = ok
-    b = _zero_phase(_fill(np.where(rok[:, None], g - ws, 0.0), rok), bias_tau, dt) if bias_tau > 0.0 else np.zeros_like(g)
+    b = (
+        _zero_phase(_fill(np.where(rok[:, None], g - ws, 0.0), rok), bias_tau, dt)
+        if bias_tau > 0.0
+        else np.zeros_like(g)
+    )
     w = np.where(ok[:, None], g - b, ws)
     qi = np.empty_like(qs)
     K.strapdown(np.ascontiguousarray(qs[0]), np.ascontiguousarray(w), dt, qi)
@@ -247,11 +351,13 @@ def smooth_full(
     incl_tau: float | None = None,
     incl_advance: float | None = None,
     bias_tau: float | None = None,
+    heading_tau: float | None = None,
     plausibility=None,
     **params,
 ) -> dict:
     """:func:`smooth` plus the two passes: ``{'q', 'q_fused' (step 5, before the refinement), 'q_forward',
-    'q_backward' (heading-aligned in 6D), 'heading_offset' (rad, 6D; 0 in 9D), 'status_forward',
+    'q_backward' (6D passes; the backward one heading-aligned), 'heading_offset' (rad, the backward pass'
+    alignment), 'q_magnetic' (9D: the causal 9D run of step 7; None in 6D), 'status_forward',
     'status_backward', 'implausible' (rows skipped for an implausible finite value)}``.
 
     ``plausibility`` (an :class:`imu_driver.common.plausibility.Plausibility`, optional, as for
@@ -262,15 +368,19 @@ def smooth_full(
     from .inputs import as_rows, screen_rows
     from .core import make_config
 
-    given = dict(gyr_advance=gyr_advance, incl_tau=incl_tau, incl_advance=incl_advance, bias_tau=bias_tau)
+    given = dict(
+        gyr_advance=gyr_advance,
+        incl_tau=incl_tau,
+        incl_advance=incl_advance,
+        bias_tau=bias_tau,
+        heading_tau=heading_tau,
+    )
+    given.update({k: params.pop(k) for k in SmootherParams.names() if k in params})
     sp = SmootherParams.from_dict({k: v for k, v in given.items() if v is not None})
     if params.get("variant") == "improved":
         # the causal output lead would predict forwards in the forward pass and backwards in the reversed one;
         # the smoother aligns the gyro itself (gyr_advance), so its passes publish the plain state
         params.setdefault("output_lead", 0.0)
-        # a single heading time constant: the two passes already average the heading, and BROAD cross-validation
-        # keeps mag_tau_clean off for the smoother (bench_smoother_cv.py --part clean: 16 of 16 LOTO folds)
-        params.setdefault("mag_tau_clean", 0.0)
     cfg = make_config(algorithm, nmni, **params)  # validate once (unknown names / ranges raise ParamError)
     g = as_rows("gyr", gyr)
     n = g.shape[0]
@@ -283,24 +393,30 @@ def smooth_full(
         plausibility if plausibility is not None else Plausibility(WIDE), g, a, m if plausibility is not None else None
     )
     g2 = advance(g, sp.gyr_advance)
-    fw = estimate_full(g2, a, m, rate, config=cfg)
-    bw = estimate_full(reverse_gyr(g2), a[::-1].copy(), None if m is None else m[::-1].copy(), rate, config=cfg)
+    fw = estimate_full(g2, a, None, rate, config=cfg)
+    bw = estimate_full(reverse_gyr(g2), a[::-1].copy(), None, rate, config=cfg)
     qf = fw["q"]
-    qb = np.ascontiguousarray(bw["q"][::-1])
-    off = 0.0
-    if m is None:
-        qb, off = _heading_align(qf, qb)
+    qb, off = _heading_align(qf, np.ascontiguousarray(bw["q"][::-1]))
     qs = _fuse(qf, qb)
     up = quat_rotate(cfg.frame_q, np.array([0.0, 0.0, 1.0]))
     assert rate is not None  # the passes above refuse a missing rate (ParamError)
     q = refine_inclination(
         g, a, qs, rate, incl_tau=sp.incl_tau, incl_advance=sp.incl_advance, bias_tau=sp.bias_tau, up=up
     )
+    qm = None
+    if m is not None:
+        qm = estimate_full(g2, a, m, rate, config=cfg)["q"]
+        qmb = np.ascontiguousarray(
+            estimate_full(reverse_gyr(g2), a[::-1].copy(), m[::-1].copy(), rate, config=cfg)["q"][::-1]
+        )
+        qs = _magnetic_heading(qs, qm, qmb, up, sp, 1.0 / float(rate))
+        q = _magnetic_heading(q, qm, qmb, up, sp, 1.0 / float(rate))
     return {
         "q": q,
         "q_fused": qs,
         "q_forward": qf,
         "q_backward": qb,
+        "q_magnetic": qm,
         "heading_offset": off,
         "status_forward": fw["status"],
         "status_backward": bw["status"][::-1].copy(),

@@ -174,6 +174,7 @@ def test_mag_gradient_validated():
 def _general_step_def(q, gyr, acc, mag, beta, dt):
     """Thesis eq. II.27-II.32 with II.29's F = (q⁻¹ ⊗ E_a ⊗ q − â; q⁻¹ ⊗ E_m ⊗ q − m̂) as printed, its Jacobian
     taken numerically (central differences of ½|F|² in R⁴), E_m = (0, 0, b_h, b_z) in ENU from h = q ⊗ m̂ ⊗ q*."""
+
     def rotT(qq, v):  # q⁻¹ ⊗ (0, v) ⊗ q without normalisation (q* for the inverse, as the unit case)
         return quat_mul(quat_mul(quat_conj(qq), np.array([0.0, *v])), qq)[1:]
 
@@ -289,7 +290,14 @@ def test_madgwick_9d_sequence_matches_ahrs():
     gyr = omega + rng.normal(0, 0.01, (n, 3)) + np.array([0.01, -0.02, 0.015])
     ours = estimate(gyr, acc, mag, rate=1.0 / dt, algorithm="madgwick", nmni=False, beta=0.1, **PUBLISHED)
     tang = estimate(
-        gyr, acc, mag, rate=1.0 / dt, algorithm="madgwick", nmni=False, beta=0.1, **dict(PUBLISHED, mag_gradient="tangential")
+        gyr,
+        acc,
+        mag,
+        rate=1.0 / dt,
+        algorithm="madgwick",
+        nmni=False,
+        beta=0.1,
+        **dict(PUBLISHED, mag_gradient="tangential"),
     )
     f = ahrs_filters.Madgwick(gain=0.1, Dt=dt)
     qn = quat_mul(quat_conj(R_NWU_TO_ENU), ours[0])

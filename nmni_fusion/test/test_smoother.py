@@ -121,19 +121,17 @@ def _definition(gyr, acc, mag, a, kw, incl=None):
     incl = incl or (SmootherParams().incl_tau, SmootherParams().incl_advance, SmootherParams().bias_tau)
     n = len(gyr)
     g2 = _advance_def(gyr, a)
-    kw = dict(kw, mag_tau_clean=kw.get("mag_tau_clean", 0.0))  # the docstring: one heading time constant
-    qf = estimate(g2, acc, mag, RATE, **kw)
+    qf = estimate(g2, acc, None, RATE, **kw)
     grev = np.empty_like(g2)
     grev[0] = -g2[n - 1]
     for j in range(1, n):
         grev[j] = -g2[n - j]
-    qb = estimate(grev, acc[::-1].copy(), None if mag is None else mag[::-1].copy(), RATE, **kw)[::-1]
-    if mag is None:
-        d = quat_mul(qf, quat_conj(qb))
-        d *= np.where(d[:, 0] < 0, -1.0, 1.0)[:, None]
-        h = 2 * np.arctan2(d[:, 3], d[:, 0])
-        off = np.arctan2(np.sin(h).sum(), np.cos(h).sum())
-        qb = quat_mul(quat_from_axis_angle(np.array([0, 0, 1.0]), np.array(off)), qb)
+    qb = estimate(grev, acc[::-1].copy(), None, RATE, **kw)[::-1]
+    d = quat_mul(qf, quat_conj(qb))
+    d *= np.where(d[:, 0] < 0, -1.0, 1.0)[:, None]
+    h = 2 * np.arctan2(d[:, 3], d[:, 0])
+    off = np.arctan2(np.sin(h).sum(), np.cos(h).sum())
+    qb = quat_mul(quat_from_axis_angle(np.array([0, 0, 1.0]), np.array(off)), qb)
     out = np.empty_like(qf)
     for i in range(n):
         s = 1.0 if np.dot(qf[i], qb[i]) >= 0 else -1.0
@@ -141,6 +139,32 @@ def _definition(gyr, acc, mag, a, kw, incl=None):
         out[i] = v / np.linalg.norm(v)
     if incl[0] > 0:
         out = _refine_def(gyr, acc, out, *incl)
+    if mag is not None:
+        # step 7: the forward and backward 9D runs' headings against the refined estimate, averaged where they agree
+        from nmni_fusion.smoother import SmootherParams
+
+        sp = SmootherParams()
+        dt = 1.0 / RATE
+
+        def psi_of(qq):
+            d = quat_mul(qq, quat_conj(out))
+            d *= np.where(d[:, 0] < 0, -1.0, 1.0)[:, None]
+            return np.unwrap(2 * np.arctan2(d[:, 3], d[:, 0]))
+
+        pf = psi_of(estimate(g2, acc, mag, RATE, **kw))
+        pb = psi_of(estimate(grev, acc[::-1].copy(), mag[::-1].copy(), RATE, **kw)[::-1])
+        pb += 2 * np.pi * np.round(np.median(pf - pb) / (2 * np.pi))
+        dd = np.abs(_zero_phase_def((pb - pf)[:, None], sp.heading_window / 2, dt)[:, 0])
+        k = int(round(0.1 / dt))
+        blocks = [dd[i : i + k].max() for i in range(0, n, k)]
+        h = int(round(sp.heading_window / (k * dt)))
+        mx = [max(blocks[max(0, j - h) : j + h + 1]) for j in range(len(blocks))]
+        dd = np.array([mx[i // k] for i in range(n)])
+        lo, hi = np.radians(sp.heading_agree), np.radians(sp.heading_disagree)
+        w = 0.5 * np.clip((hi - dd) / (hi - lo), 0, 1)
+        psi = _zero_phase_def((pf + w * (pb - pf))[:, None], sp.heading_tau, dt)[:, 0]
+        out = quat_mul(quat_from_axis_angle(np.array([0, 0, 1.0]), psi), out)
+        out /= np.linalg.norm(out, axis=1, keepdims=True)
     return out
 
 
@@ -289,3 +313,24 @@ def test_zero_phase_low_pass_does_not_start_from_one_sample():
     assert np.max(np.abs(y - x[1])) < 1e-3
     c = np.tile([0.5, -0.2, 0.1], (500, 1))
     assert np.allclose(_zero_phase(c, 4.0, dt), c, atol=1e-12)
+
+
+def test_9d_backward_run_starting_in_a_disturbed_field_is_not_used():
+    """The recording ends in a disturbed field (the last 40 s beside an iron structure: a world-fixed offset of
+    ~24 µT).  A backward 9D run starts on that field and takes it as its reference; averaged with the causal
+    filter it would turn the heading by tens of degrees.  Where the two runs disagree the smoother keeps the
+    causal heading: its total error stays below the causal filter's."""
+    gyr, acc, mag, q_ref = motion(n=12000, mag=True, rest=1500)
+    n = len(gyr)
+    mag[n - 4000 :] += quat_rotate(quat_conj(q_ref[n - 4000 :]), np.array([18.0, -10.0, 12.0]))
+
+    def total_rms(q):
+        d = quat_mul(q, quat_conj(q_ref))
+        e = np.degrees(2 * np.arccos(np.clip(np.abs(d[:, 0]), 0, 1)))[500:]
+        return float(np.sqrt(np.mean(e**2)))
+
+    causal = total_rms(estimate(gyr, acc, mag, RATE, **KW))
+    ours = total_rms(smooth(gyr, acc, mag, RATE, **KW))
+    averaged = total_rms(smooth(gyr, acc, mag, RATE, heading_agree=179.0, heading_disagree=180.0, **KW))
+    assert ours <= causal, (ours, causal)  # measured 2.7 vs 3.4
+    assert averaged > 3 * causal, (averaged, causal)  # measured 30.9: the check is what keeps it out
