@@ -236,3 +236,28 @@ def robustness_condition(path: str, condition: str, *variants: str) -> str:
             cells.append(f"{_fmt(x)} | " + ("–" if v == "vqf" else _fmt(x / ref[f], ".2f")))
         rows.append(f"| `{v}` | " + " | ".join(cells) + " |")
     return "\n".join(rows) + "\n"
+
+
+def loto_estimate(path: str) -> str:
+    """The leave-one-trial-out estimate (benchmarks/bench_loto.py): per filter and mode, the held-out mean, its ratio
+    to VQF on the same trials, and the shipped settings' in-sample figure beside it."""
+    doc = json.loads((ROOT / path).read_text())
+    s, f = doc["settings"], doc["figures"]
+    rows = [
+        "| filter | figure | LOTO held-out [°] | × VQF | shipped settings, in-sample [°] | × VQF | VQF [°] | configurations |",
+        "|---|---|---:|---:|---:|---:|---:|---:|",
+    ]
+    for mode in ("6d", "9d"):
+        for name, r in f.get(mode, {}).items():
+            rows.append(
+                f"| `{name}` | {mode.upper()} total RMSE | {_fmt(r['loto_deg'])} | {_fmt(r['loto_ratio_to_vqf'], '.2f')} | "
+                f"{_fmt(r['shipped_deg']) if r['shipped_deg'] is not None else '–'} | "
+                f"{_fmt(r['shipped_ratio_to_vqf'], '.2f') if r['shipped_ratio_to_vqf'] is not None else '–'} | "
+                f"{_fmt(r['vqf_deg'])} | {r['configurations']} |"
+            )
+    rows.append("")
+    rows.append(
+        f"`benchmarks/bench_loto.py`, written {doc['written']} on {doc['machine']['cpus']} CPUs: "
+        f"{len(s['trials'])} BROAD trials, VQF {s['vqf_version']}, {s['seconds']} s."
+    )
+    return "\n".join(rows)

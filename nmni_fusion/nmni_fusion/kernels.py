@@ -133,7 +133,10 @@ S_KB = S_HI + HIK.HI_SIZE  # 100..102 Kalman (quaternion form): sensor-frame gyr
 S_AIT = S_KB + 3  # improved: time since initialisation spent averaging the specific force (s)
 S_AIN = S_AIT + 1  # improved: samples in that average
 S_MBT = S_AIN + 1  # improved: time the in-motion bias has been estimated (s)
-STATE_SIZE = S_MBT + 1
+S_RLP = S_MBT + 1  # improved: the strapdown rotation R(q_g) low-passed like the specific force (3x3, row-major)
+S_RBW = S_RLP + 9  # improved: its Butterworth state (s0, s1) per element
+S_RBWI = S_RBW + 18  # improved: 1 once that Butterworth state has been started (at steady state)
+STATE_SIZE = S_RBWI + 1
 KF_SIZE = 6  # one Kalman axis [θ, b, P00, P01, P10, P11]
 
 
@@ -168,6 +171,9 @@ FILTER_STATE = slot_record(
         ("acc_init_t", S_AIT, ()),  # improved: time spent averaging the specific force since initialisation (s)
         ("acc_init_n", S_AIN, ()),  # improved: samples in that average
         ("mb_t", S_MBT, ()),  # improved: time the in-motion bias has been estimated (s)
+        ("r_lp", S_RLP, (9,)),  # improved: R(q_g) low-passed like the specific force (row-major)
+        ("r_bw", S_RBW, (9, 2)),  # improved: its Butterworth state (s0, s1) per element
+        ("r_bw_init", S_RBWI, ()),  # improved: 1 once that state has been started
     ],
     STATE_SIZE,
 )
@@ -203,7 +209,13 @@ NM_AREF = 25  # 25..27 first-rest start-up: accelerometer direction at the start
 NM_ADOPT = 28  # 1 on the sample at which a start-up bias was adopted (else 0)
 NM_CALIBRATED = 29  # 1 once a bias has been adopted from a rest (or assumed at power-up by the thesis start-up)
 NM_HELD = 30  # held (repeated) gyro samples seen
-NM_SIZE = 31
+NM_MCUR = (
+    31  # 31..33 the magnetometer direction low-passed (CAL_MAG_TAU; zeros without one), for the first-rest start-up
+)
+NM_MREF = 34  # 34..36 first-rest start-up: magnetometer direction at the start of the calibration window
+NM_PRIOR = 37  # 37..39 the filter's own current bias estimate (improved: NMNI bias + in-motion estimate)
+NM_PRIOR_OK = 40  # 1 while that estimate is trustworthy (estimated in motion long enough, not at its bound)
+NM_SIZE = 41
 
 
 #: The NMNI state as a record (:func:`nmni_state`).
@@ -226,6 +238,10 @@ NMNI_STATE = slot_record(
         ("adopt", NM_ADOPT, ()),  # 1 on the sample at which a start-up bias was adopted
         ("calibrated", NM_CALIBRATED, ()),  # 1 once a start-up bias has been adopted
         ("held", NM_HELD, ()),  # held (repeated) gyro samples seen
+        ("m_cur", NM_MCUR, (3,)),  # the magnetometer direction, low-passed (zeros without one)
+        ("m_ref", NM_MREF, (3,)),  # first-rest start-up: magnetometer direction at the window start
+        ("prior", NM_PRIOR, (3,)),  # the filter's own current bias estimate
+        ("prior_ok", NM_PRIOR_OK, ()),  # 1 while that estimate is trustworthy
     ],
     NM_SIZE,
 )
@@ -431,6 +447,15 @@ def _robust_threshold(n, buf, n_bias, n_win, ars):
 # rotation about the vertical at power-up changes neither and cannot be told from a bias by the sensor alone.
 CAL_JUMP = 0.2  # rad/s (~11 deg/s): far above the rate noise of any MEMS gyro at rest
 CAL_MAX_TILT_COS = math.cos(math.radians(2.0))
+# In 9D the magnetometer direction (low-passed with CAL_MAG_TAU: a MEMS magnetometer's direction noise is degrees
+# per sample) must not have turned by more than the same 2° between the window's start and its end either (a
+# constant rotation about the vertical turns it).  In 6D such a rotation is told from a rest only by the filter's own bias
+# estimate: when it is trustworthy (``n.prior_ok``: the improved variant has estimated the bias in motion for
+# PRIOR_MIN_TIME and the estimate is not at its bound), a window whose bias differs from it by more than
+# CAL_PRIOR_TOL on any axis is not a rest (counted as a restart).
+CAL_PRIOR_TOL = 0.05  # rad/s (~2.9 deg/s)
+CAL_MAG_TAU = 0.2  # s
+PRIOR_MIN_TIME = 10.0  # s
 
 
 @njit(cache=True, inline="always")
@@ -448,6 +473,8 @@ def _cal_seed(n, buf, gx, gy, gz, ax, ay, az, use_acc):
         n.a_ref[0] = 0.0
         n.a_ref[1] = 0.0
         n.a_ref[2] = 0.0
+    for j in range(3):
+        n.m_ref[j] = n.m_cur[j]
 
 
 @njit(cache=True, inline="always")
@@ -494,6 +521,9 @@ def _cal_feed(n, buf, p, gx, gy, gz, ax, ay, az, use_acc):
         buf[c, 1] = gy
         buf[c, 2] = gz
         if c == n_bias - 1:
+            old0 = n.bias[0]
+            old1 = n.bias[1]
+            old2 = n.bias[2]
             if not _robust_bias(n, buf, n_bias, p.nmni_ars_rad):
                 if first:
                     n.cal_restarts += 1.0
@@ -501,6 +531,34 @@ def _cal_feed(n, buf, p, gx, gy, gz, ax, ay, az, use_acc):
                 else:
                     _restart_calibration(n)
                 return
+            if first:
+                mr2 = n.m_ref[0] * n.m_ref[0] + n.m_ref[1] * n.m_ref[1] + n.m_ref[2] * n.m_ref[2]
+                mc2 = n.m_cur[0] * n.m_cur[0] + n.m_cur[1] * n.m_cur[1] + n.m_cur[2] * n.m_cur[2]
+                if mr2 > 0.0 and mc2 > 0.0:
+                    cm = (n.m_cur[0] * n.m_ref[0] + n.m_cur[1] * n.m_ref[1] + n.m_cur[2] * n.m_ref[2]) / math.sqrt(
+                        mr2 * mc2
+                    )
+                    if cm < CAL_MAX_TILT_COS:
+                        # the field turned during the window (a rotation about the vertical): not a rest
+                        n.bias[0] = old0
+                        n.bias[1] = old1
+                        n.bias[2] = old2
+                        n.cal_restarts += 1.0
+                        n.count = 0.0
+                        return
+            if first and n.prior_ok > 0.5:
+                if (
+                    abs(n.bias[0] - n.prior[0]) > CAL_PRIOR_TOL
+                    or abs(n.bias[1] - n.prior[1]) > CAL_PRIOR_TOL
+                    or abs(n.bias[2] - n.prior[2]) > CAL_PRIOR_TOL
+                ):
+                    # a steady rotation, not a rest: keep the bias in use, look for another window
+                    n.bias[0] = old0
+                    n.bias[1] = old1
+                    n.bias[2] = old2
+                    n.cal_restarts += 1.0
+                    n.count = 0.0
+                    return
             n.adopt = 1.0
             n.calibrated = 1.0
         n.count = c + 1
@@ -674,6 +732,9 @@ def _init(s, ax, ay, az, mx, my, mz, use_mag, acc_norm):
     s.acc_init_t = 0.0
     s.acc_init_n = 0.0
     s.mb_t = 0.0
+    for k in range(9):
+        s.r_lp[k] = 1.0 if k % 4 == 0 else 0.0
+    s.r_bw_init = 0.0
     s.init = 1.0
 
 
@@ -1220,6 +1281,56 @@ def _butter(s, ex, ey, ez, tau, dt):
 
 
 @njit(cache=True, inline="always")
+def _lowpass_rotation(s, p, averaging, k, dt):
+    """``s.r_lp`` ← the strapdown rotation R(q_g) (sensor → I) low-passed as the specific force is: a running mean
+    during the start-up average, then the same Butterworth (coefficients ``s.bw_coef``, started at steady state
+    on its first call) or first-order low-pass (gain ``k``)."""
+    w = s.q_g[0]
+    x = s.q_g[1]
+    y = s.q_g[2]
+    z = s.q_g[3]
+    r = (
+        1.0 - 2.0 * (y * y + z * z),
+        2.0 * (x * y - w * z),
+        2.0 * (x * z + w * y),
+        2.0 * (x * y + w * z),
+        1.0 - 2.0 * (x * x + z * z),
+        2.0 * (y * z - w * x),
+        2.0 * (x * z - w * y),
+        2.0 * (y * z + w * x),
+        1.0 - 2.0 * (x * x + y * y),
+    )
+    if not averaging and s.r_bw_init == 0.0 and s.acc_init_n == 0.0:
+        for j in range(9):  # no start-up average: start at the current rotation
+            s.r_lp[j] = r[j]
+    if averaging:
+        kn = 1.0 / s.acc_init_n
+        for j in range(9):
+            s.r_lp[j] += kn * (r[j] - s.r_lp[j])
+        s.r_bw_init = 0.0
+    elif p.acc_lowpass_order >= 2 and s.bw_coef[0] == dt:
+        b0 = s.bw_coef[1]
+        a1 = s.bw_coef[2]
+        a2 = s.bw_coef[3]
+        if s.r_bw_init == 0.0:
+            for j in range(9):
+                x0 = s.r_lp[j]  # steady state at the current value (the start-up average)
+                s.r_bw[j, 0] = x0 - b0 * x0
+                s.r_bw[j, 1] = b0 * x0 - a2 * x0
+            s.r_bw_init = 1.0
+        for j in range(9):
+            xj = r[j]
+            yj = b0 * xj + s.r_bw[j, 0]
+            s.r_bw[j, 0] = 2.0 * b0 * xj - a1 * yj + s.r_bw[j, 1]
+            s.r_bw[j, 1] = b0 * xj - a2 * yj
+            s.r_lp[j] = yj
+    else:
+        s.r_bw_init = 1.0
+        for j in range(9):
+            s.r_lp[j] += k * (r[j] - s.r_lp[j])
+
+
+@njit(cache=True, inline="always")
 def _improved(s, n, p, still, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc, use_mag, dt):
     """Improved structure: q = δ ⊗ q_g.  q_g integrates the (NMNI-gated) gyro only; the raw specific force
     is rotated into the strapdown frame I by q_g and low-passed there (time constant ``p.acc_lowpass_tau``, first order or
@@ -1237,6 +1348,20 @@ def _improved(s, n, p, still, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc,
         s.b_motion[1] = 0.0
         s.b_motion[2] = 0.0
         s.mb_t = p.motion_bias_tau  # a bias from a rest: the in-motion estimate only follows slow changes of it
+    # the filter's own bias estimate, for the first-rest start-up's test of the next window (NM_PRIOR)
+    bmx = 0.95 * p.motion_bias_max_rad
+    n.prior_ok = (
+        1.0
+        if p.motion_bias_tau > 0.0
+        and s.mb_t >= PRIOR_MIN_TIME
+        and (
+            p.motion_bias_max_rad <= 0.0
+            or (abs(s.b_motion[0]) < bmx and abs(s.b_motion[1]) < bmx and abs(s.b_motion[2]) < bmx)
+        )
+        else 0.0
+    )
+    for j in range(3):
+        n.prior[j] = n.bias[j] + s.b_motion[j]
     tau = p.acc_lowpass_tau
     k = dt / (tau + dt)
     kmag = p.mag_k
@@ -1270,6 +1395,8 @@ def _improved(s, n, p, still, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc,
         s.a_lp[0] = lx
         s.a_lp[1] = ly
         s.a_lp[2] = lz
+        if p.motion_bias_lp_rotation != 0 and p.motion_bias_tau > 0.0:
+            _lowpass_rotation(s, p, averaging, k, dt)
         nl = lx * lx + ly * ly + lz * lz
         if averaging and nl > 0.0:
             wx, wy, wz = _rotate(s.delta, lx, ly, lz)
@@ -1325,11 +1452,18 @@ def _improved(s, n, p, still, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc,
                 r2 = d0 * e2 + d1 * e3 - d2 * e0 - d3 * e1
                 r3 = d0 * e3 - d1 * e2 + d2 * e1 - d3 * e0
                 # residual bias in the sensor frame b = −R(q_g)ᵀ ω_δ; integrate with gain 1/τ
-                w = s.q_g[0]
-                x = -s.q_g[1]
-                y = -s.q_g[2]
-                z = -s.q_g[3]
-                bx, by, bz = _rot(w, x, y, z, r1, r2, r3)
+                if p.motion_bias_lp_rotation != 0:
+                    # through the rotation the low-passed specific force saw: b = −R_lpᵀ ω_δ
+                    rl = s.r_lp
+                    bx = rl[0] * r1 + rl[3] * r2 + rl[6] * r3
+                    by = rl[1] * r1 + rl[4] * r2 + rl[7] * r3
+                    bz = rl[2] * r1 + rl[5] * r2 + rl[8] * r3
+                else:
+                    w = s.q_g[0]
+                    x = -s.q_g[1]
+                    y = -s.q_g[2]
+                    z = -s.q_g[3]
+                    bx, by, bz = _rot(w, x, y, z, r1, r2, r3)
                 # gain schedule: the time constant starts at motion_bias_tau_init and grows with the estimation
                 # time up to motion_bias_tau (a running mean at first: a large bias is found in seconds, a good
                 # one is then kept steady)
@@ -1498,6 +1632,16 @@ def step_named(s, n, buf, p, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_mag, 
                 use_mag = False
     if s.init < 0.5 and not use_acc:
         return SKIPPED
+    # the magnetometer direction low-passed (CAL_MAG_TAU) for the first-rest start-up's rest test (zeros without)
+    if use_mag:
+        km = dt / (CAL_MAG_TAU + dt) if n.m_cur[0] != 0.0 or n.m_cur[1] != 0.0 or n.m_cur[2] != 0.0 else 1.0
+        n.m_cur[0] += km * (mx - n.m_cur[0])
+        n.m_cur[1] += km * (my - n.m_cur[1])
+        n.m_cur[2] += km * (mz - n.m_cur[2])
+    else:
+        n.m_cur[0] = 0.0
+        n.m_cur[1] = 0.0
+        n.m_cur[2] = 0.0
     held = n.has_prev > 0.5 and gx == n.prev[0] and gy == n.prev[1] and gz == n.prev[2]
     if held:
         n.held += 1.0

@@ -282,7 +282,7 @@ class ImprovedParams(ParamSpec):
         "acc_lowpass_tau), then the regular low-pass and gain",
     )
     motion_bias_tau_init: float = param(
-        10.0,
+        5.0,
         "improved: initial time constant of the in-motion gyro-bias "
         "estimation; it grows with the estimation time up to "
         "motion_bias_tau (a bias adopted at rest starts at motion_bias_tau; "
@@ -290,6 +290,13 @@ class ImprovedParams(ParamSpec):
         unit="s",
         min=0.0,
         max=1e6,
+    )
+    motion_bias_lp_rotation: bool = param(
+        True,
+        "improved: map the tilt-correction rate back to the sensor frame through "
+        "the strapdown rotation low-passed like the specific force (the rotation "
+        "the correction actually saw, as VQF's motion bias estimate) instead of "
+        "the current one",
     )
     mag_init_average: bool = param(
         True,

@@ -74,8 +74,10 @@ def test_every_filter_integrates_from_the_first_sample(algorithm, variant):
     # 40 deg/s held at zero for 1-3 s would be 30-110 deg off; integrating, only the (not yet known) bias and the
     # correction lag remain
     assert np.max(err) < 6.0, (algorithm, variant, np.max(err))
-    if algorithm != "kalman":  # (the thesis' Kalman noises weight the accelerometer so much that it barely needs
-        # the gyro on this scene; the others lag a held-at-zero rate by degrees)
+    if (algorithm, variant) not in (("kalman", "thesis"), ("madgwick", "thesis")):
+        # (the thesis' Kalman noises, and Madgwick's β = 0.40 rad/s with its general-form gradient, which moves
+        # the attitude at 23 deg/s whatever the error, weight the accelerometer so much that they barely need the
+        # gyro on this scene; the others lag a held-at-zero rate by degrees)
         thesis = estimate_full(
             gyr,
             acc,
@@ -203,3 +205,74 @@ def test_stored_bias_is_used_from_the_first_sample():
     np.testing.assert_allclose(stored["bias"], zero["bias"], atol=1e-9)
     with pytest.raises(ValueError, match="bias"):
         estimate_full(gyr, acc, rate=RATE, bias=[math.nan, 0, 0], **kw)
+
+
+def _tilts_then_yaw_then_rest(t):
+    """20 s of tilting about x and y (whole periods: level again at 20 s), 3 s of turning about the vertical at
+    20 deg/s (a robot turning on the spot), then at rest."""
+    w = np.zeros((t.size, 3))
+    m = t < 20.0
+    w[m, 0] = 0.6 * np.sin(2 * np.pi * t[m] / 5.0)
+    w[m, 1] = 0.5 * np.sin(2 * np.pi * t[m] / 4.0)
+    w[(t >= 20.0) & (t < 23.0), 2] = np.radians(20.0)
+    return w
+
+
+@pytest.mark.parametrize("algorithm", ["madgwick", "mahony"])
+def test_steady_turn_after_a_motion_is_not_taken_for_a_rest(algorithm):
+    """6D: a steady turn about the vertical changes neither the gyro nor the accelerometer; after 20 s in motion the
+    improved variant's own in-motion bias estimate shows that a 20 deg/s "bias" is no rest: no bias is adopted
+    while turning (before, the turn rate was adopted as the bias), the true one at the rest after it."""
+    t, gyr, acc, _ = _scene(_tilts_then_yaw_then_rest, 30.0)
+    f = OrientationFilter(algorithm, True, variant="improved")
+    cal = []
+    for i in range(t.size):
+        f.update(gyr[i], acc[i], dt=1.0 / RATE)
+        cal.append(f.bias_calibrated)
+    cal = np.array(cal)
+    assert not cal[t < 23.0].any() and cal[-1]
+    np.testing.assert_allclose(f.bias, BIAS, atol=0.003)
+
+
+def test_9d_steady_turn_at_power_up_is_not_taken_for_a_rest():
+    """9D: turning about the vertical at 15 deg/s from power-up for 4 s: the magnetometer direction turns, so no bias
+    is adopted while turning (in 6D, at power-up, nothing can tell such a turn from a bias); the true bias at the
+    rest after it."""
+
+    def turn(t):
+        w = np.zeros((t.size, 3))
+        w[:, 2] = np.radians(15.0) * (t < 4.0)
+        return w
+
+    t, gyr, acc, q_true = _scene(turn, 10.0)
+    rng = np.random.default_rng(1)
+    mag = quat_rotate(quat_conj(q_true), np.array([0.0, 20.0, -40.0])) + rng.normal(0, 0.5, (t.size, 3))
+    f = OrientationFilter("madgwick", True, variant="improved", beta=0.02)
+    cal = []
+    for i in range(t.size):
+        f.update(gyr[i], acc[i], mag[i], dt=1.0 / RATE)
+        cal.append(f.bias_calibrated)
+    cal = np.array(cal)
+    assert not cal[t < 4.0].any() and cal[-1]
+    np.testing.assert_allclose(f.bias, BIAS, atol=0.003)
+
+
+def test_in_motion_bias_is_read_through_the_low_passed_rotation():
+    """Started in motion, turning continuously (no rest): the correction acts on the strapdown-frame specific force
+    low-passed over τ, so it sees the bias through the rotation low-passed the same way.  Mapping it back through
+    that rotation (the default) learns the bias faster than through the current one (measured after 120 s:
+    0.34 against 0.61 deg/s of the 1.54 deg/s bias left)."""
+    from nmni_fusion import kernels as K
+
+    def rates(t):
+        return 0.3 * np.stack([1.2 * np.sin(0.5 * t), 0.9 * np.sin(0.37 * t + 1), 1.5 * np.sin(0.23 * t + 2)], 1)
+
+    t, gyr, acc, _ = _scene(rates, 120.0, seed=2)
+    err = {}
+    for lp in (True, False):
+        f = OrientationFilter("madgwick", True, variant="improved", beta=0.02, motion_bias_lp_rotation=lp)
+        sv = K.state_views(f.st)
+        for i in range(t.size):
+            f.update(gyr[i], acc[i], dt=1.0 / RATE)
+        err[lp] = math.degrees(np.linalg.norm(sv.b_motion + f.bias - BIAS))
+    assert err[True] < 0.6 * math.degrees(np.linalg.norm(BIAS)) and err[True] < 0.8 * err[False], err

@@ -1,0 +1,166 @@
+"""Accuracy on trials the settings were not chosen on: the leave-one-trial-out (LOTO) estimate on BROAD, against VQF
+on the same trials in the same run (writes benchmarks/results/loto.json).
+
+    .venv/bin/python benchmarks/bench_loto.py [--data DIR] [--json benchmarks/results/loto.json] [--smoke]
+
+The shipped settings (``nmni_fusion.params.RECOMMENDED``: improved NMNI-Madgwick, β 0.02; improved NMNI-Mahony,
+thesis Kp/Ki) were chosen among neighbouring values, partly on BROAD.  Their figure on BROAD is therefore an
+in-sample figure.  This benchmark measures what a trial that took no part in the choice would see: every
+configuration of :func:`configs` (the shipped values and their neighbours, :data:`SPREAD`: the gain, the
+strapdown-frame acc low-pass τ and, in 9D, the heading time constant) runs on every trial; for each trial, the configuration with the lowest mean
+figure on the other 15 is selected and scored on the held-out trial.  The LOTO figure is the mean of those held-out
+scores; its ratio to VQF's mean (defaults, the same trials) is the estimate of the ratio on data you do not have.
+Figures: 6D total RMSE (constant heading offset removed) and 9D total RMSE.  Data: BROAD (Laidig et al. 2021,
+CC BY 4.0).
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import os
+import sys
+import time
+
+import numpy as np
+
+import _results
+
+#: each tuned setting: the shipped value and its neighbours (x 2/3 and x 3/2, the gains x 1/2 and x 2)
+SPREAD = {
+    "beta": (0.5, 1.0, 2.0),
+    "kp": (0.5, 1.0, 2.0),
+    "acc_lowpass_tau": (2 / 3, 1.0, 1.5),
+    "mag_tau": (0.5, 1.0, 2.0),
+}
+
+
+def shipped() -> dict[str, dict]:
+    """The shipped values of the tuned settings, from their one source (params.RECOMMENDED and the specs)."""
+    from nmni_fusion.params import RECOMMENDED, ImprovedParams, MahonyParams
+
+    imp = ImprovedParams()
+    common = dict(acc_lowpass_tau=imp.acc_lowpass_tau, mag_tau=imp.mag_tau)
+    return {
+        "nmni_madgwick_improved": dict(beta=RECOMMENDED["beta"], **common),
+        "nmni_mahony_improved": dict(kp=MahonyParams().kp, **common),
+    }
+
+
+#: filter -> fixed keyword arguments
+FIXED = {
+    "nmni_madgwick_improved": dict(algorithm="madgwick", nmni=True, variant="improved"),
+    "nmni_mahony_improved": dict(algorithm="mahony", nmni=True, variant="improved"),
+}
+FIGURE = {"6d": "total_rmse_deg", "9d": "total_rmse_deg"}
+
+
+def configs(name: str, mode: str, smoke: bool = False) -> list[dict]:
+    """Every combination of the tuned settings' candidates (9D also mag_tau); a smoke run takes two."""
+    ship = shipped()[name]
+    names = [k for k in ship if mode == "9d" or k != "mag_tau"]
+    grid = {k: tuple(round(ship[k] * f, 6) for f in SPREAD[k]) for k in names}
+    if smoke:
+        grid = {k: v[:2] if i == 0 else v[1:2] for i, (k, v) in enumerate(grid.items())}
+    return [dict(zip(names, vals)) for vals in itertools.product(*(grid[k] for k in names))]
+
+
+def loto(table: np.ndarray) -> tuple[np.ndarray, list[int]]:
+    """``table[c, t]`` = figure of configuration c on trial t: per trial, the held-out score of the configuration
+    with the lowest mean on the other trials, and that configuration's index."""
+    n = table.shape[1]
+    held, picks = np.empty(n), []
+    for t in range(n):
+        others = [u for u in range(n) if u != t]
+        c = int(np.argmin(table[:, others].mean(axis=1)))
+        held[t] = table[c, t]
+        picks.append(c)
+    return held, picks
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--data", default=None, help="BROAD folder (default <repo>/../shared/data/broad)")
+    _results.add_options(ap)
+    a = ap.parse_args(argv)
+    sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+    from nmni_fusion.batch import estimate
+    from ptu_reference.evaluation import broad, peers
+
+    data = a.data or broad.default_data_dir()
+    if not os.path.isdir(data):
+        print(f"bench_loto: BROAD data not found at {data}; nothing to measure")
+        return 0
+    trials = broad.load_trials(data)
+    if a.smoke:
+        trials = [t.head(8.0) for t in trials[:3]]
+    t0 = time.perf_counter()
+    figures: dict = {}
+    for mode in ("6d", "9d"):
+        metric = FIGURE[mode]
+
+        def mag(t):
+            return t.mag if mode == "9d" else None
+
+        vqf = np.array(
+            [broad.trial_metrics(peers.run_vqf(t.gyr, t.acc, mag(t), t.rate), t, mode)[metric] for t in trials]
+        )
+        for name, fixed in FIXED.items():
+            cfgs = configs(name, mode, a.smoke)
+            table = np.array(
+                [
+                    [
+                        broad.trial_metrics(estimate(t.gyr, t.acc, mag(t), t.rate, **fixed, **kw), t, mode)[metric]
+                        for t in trials
+                    ]
+                    for kw in cfgs
+                ]
+            )
+            held, picks = loto(table)
+            ship = {k: v for k, v in shipped()[name].items() if k in cfgs[0]}
+            i_ship = cfgs.index(ship) if ship in cfgs else None
+            row = {
+                "configurations": len(cfgs),
+                "loto_deg": float(held.mean()),
+                "loto_ratio_to_vqf": float(held.mean() / vqf.mean()),
+                "vqf_deg": float(vqf.mean()),
+                "shipped_deg": None if i_ship is None else float(table[i_ship].mean()),
+                "shipped_ratio_to_vqf": None if i_ship is None else float(table[i_ship].mean() / vqf.mean()),
+                "picks": {
+                    ", ".join(f"{k}={v:g}" for k, v in cfgs[c].items()): picks.count(c) for c in sorted(set(picks))
+                },
+            }
+            figures.setdefault(mode, {})[name] = row
+            print(
+                f"{mode} {name}: LOTO {row['loto_deg']:.3f} deg = {row['loto_ratio_to_vqf']:.3f} x VQF "
+                f"({row['vqf_deg']:.3f}); shipped settings in-sample "
+                + ("-" if i_ship is None else f"{row['shipped_deg']:.3f} = {row['shipped_ratio_to_vqf']:.3f} x VQF")
+                + f"; {len(cfgs)} configurations; picks: {row['picks']}"
+            )
+    seconds = round(time.perf_counter() - t0, 1)
+    print(f"{len(trials)} trials, {seconds} s")
+    _results.write(
+        a,
+        "bench_loto.py",
+        figures,
+        trials=[t.name for t in trials],
+        spread=SPREAD,
+        shipped=shipped(),
+        fixed=FIXED,
+        vqf_version=_vqf_version(),
+        seconds=seconds,
+    )
+    return 0
+
+
+def _vqf_version() -> str | None:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("vqf")
+    except PackageNotFoundError:
+        return None
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
