@@ -35,7 +35,8 @@ DATA = broad.default_data_dir()
 #: started in motion: the bound on the mean inclination RMSE as a ratio to VQF's.  The goal is 1.1; measured
 #: with the shipped defaults 1.125 (Madgwick) and 1.35 (Mahony): these bounds hold the measured state, the goal is
 #: not met yet for either
-IN_MOTION_BOUND = {"nmni_madgwick_improved": 1.15, "nmni_mahony_improved": 1.38}
+#: started in motion (BROAD cut): Madgwick meets the goal (measured 1.07 x VQF); Mahony does not (measured 1.26 x)
+IN_MOTION_BOUND = {"nmni_madgwick_improved": 1.1, "nmni_mahony_improved": 1.30}
 KW = {n: kw for n, kw, _, _ in VARIANTS}
 SMOKE_VARIANTS = ("nmni_madgwick", "nmni_mahony", "complementary", "kalman", *R.IMPROVED)
 
@@ -44,16 +45,15 @@ SMOKE_VARIANTS = ("nmni_madgwick", "nmni_mahony", "complementary", "kalman", *R.
 PIN_MARGIN = 1.03
 #: (variant, condition) -> measured ratio to VQF's where it is NOT ≤ 1.1 (smoke matrix; see the comments).
 ABOVE_VQF_GOAL = {
-    ("nmni_madgwick_improved", "broad_in_motion"): 1.1645,
-    ("nmni_mahony_improved", "broad_in_motion"): 1.6243,
-    ("nmni_mahony_improved", "power_up_in_motion"): 1.1579,
+    ("nmni_mahony_improved", "broad_in_motion"): 1.5466,
+    ("nmni_mahony_improved", "power_up_in_motion"): 1.1566,
 }
 #: (variant, condition) -> measured ratio to the same filter without the improvements (nmni_madgwick,
 #: nmni_mahony) where it is NOT ≤ 1.0 (smoke matrix)
 ABOVE_UNIMPROVED = {
-    ("nmni_mahony_improved", "broad_in_motion"): 2.2334,
+    ("nmni_mahony_improved", "broad_in_motion"): 2.1266,
     ("nmni_mahony_improved", "broad_mountings"): 1.2358,
-    ("nmni_mahony_improved", "power_up_in_motion"): 1.2829,
+    ("nmni_mahony_improved", "power_up_in_motion"): 1.2815,
 }
 #: Variants whose error does not depend on the mounting (full run, broad_mountings: within 0.05°) and those whose
 #: error does: Madgwick (2010)'s closed-form gradient (acc_gradient='published', the form of ahrs and imu_tools)
@@ -267,7 +267,9 @@ def test_results_file_frame_invariant_filters_same_error_in_every_mounting():
 def test_started_in_motion_against_vqf():
     """BROAD cut to start 2 s into its movement phase, inclination RMSE from 5 s after power-up, mean over the
     trials: the improved variants within IN_MOTION_BOUND x VQF's on the same data (before the first-rest start-up:
-    31.7 deg and more); every variant finite and not frozen."""
+    31.7 deg and more); every variant finite and not frozen.  The offline smoother: not worse than its forward pass
+    on any trial (6D inclination; its refinement once started its slow bias low-pass at the first sample, taken in
+    motion: up to 85 deg)."""
     _need_vqf()
     cut = [R.cut_in_motion(t) for t in _trials()]
     vqf = np.mean([R.inclination_rmse(peers.run_vqf(c.gyr, c.acc, None, c.rate), c) for c in cut])
@@ -278,3 +280,10 @@ def test_started_in_motion_against_vqf():
             assert R.check_output(q, c) == "", (name, c.name)
             errs.append(R.inclination_rmse(q, c))
         assert np.mean(errs) <= bound * vqf, (name, np.mean(errs), vqf)
+    from nmni_fusion.smoother import smooth_full
+
+    for c in cut:
+        kw = {k: v for k, v in KW["nmni_madgwick_smoother"].items() if k != "offline"}
+        r = smooth_full(c.gyr, c.acc, None, c.rate, **kw)
+        e_s, e_f = R.inclination_rmse(r["q"], c), R.inclination_rmse(r["q_forward"], c)
+        assert e_s <= 1.05 * e_f, (c.name, e_s, e_f)

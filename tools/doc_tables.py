@@ -261,3 +261,22 @@ def loto_estimate(path: str) -> str:
         f"{len(s['trials'])} BROAD trials, VQF {s['vqf_version']}, {s['seconds']} s."
     )
     return "\n".join(rows)
+
+
+def profile_figures(path: str) -> str:
+    """The shipped filters on BROAD under each sensor profile (benchmarks/bench_profiles.py), with their peer."""
+    doc = json.loads((ROOT / path).read_text())
+    f = doc["figures"]
+    rows = [
+        "| filter | sensor profile | 6D total [°] | × peer | 6D inclination [°] | × peer | 9D total [°] | × peer | peer |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---|",
+    ]
+    for r in f["rows"].values():
+        cells = " | ".join(f"{_fmt(r[k])} | {_fmt(r[k + '_ratio'], '.2f')}" for k in ("6d_total", "6d_incl", "9d_total"))
+        peer = "offlineVQF" if r["peer"] == "vqf_offline" else "VQF"
+        rows.append(f"| `{r['filter']}` | `{r['profile']}` | {cells} | {peer} |")
+    rows.append("")
+    rows.append(
+        f"`benchmarks/bench_profiles.py`, written {doc['written']}: {len(doc['settings']['trials'])} BROAD trials."
+    )
+    return "\n".join(rows)
