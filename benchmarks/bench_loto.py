@@ -43,8 +43,14 @@ def shipped() -> dict[str, dict]:
     common = dict(acc_lowpass_tau=imp.acc_lowpass_tau, mag_tau=imp.mag_tau)
     return {
         "nmni_madgwick_improved": dict(beta=RECOMMENDED["beta"], **common),
-        "nmni_mahony_improved": dict(kp=MahonyParams().kp, **common),
+        "nmni_mahony_improved": dict(kp=_variant_kw("nmni_mahony_improved").get("kp", MahonyParams().kp), **common),
     }
+
+
+def _variant_kw(name: str) -> dict:
+    from nmni_fusion.batch import VARIANTS
+
+    return next(kw for n, kw, _, _ in VARIANTS if n == name)
 
 
 #: filter -> fixed keyword arguments

@@ -35,8 +35,8 @@ DATA = broad.default_data_dir()
 #: started in motion: the bound on the mean inclination RMSE as a ratio to VQF's.  The goal is 1.1; measured
 #: with the shipped defaults 1.125 (Madgwick) and 1.35 (Mahony): these bounds hold the measured state, the goal is
 #: not met yet for either
-#: started in motion (BROAD cut): Madgwick meets the goal (measured 1.07 x VQF); Mahony does not (measured 1.26 x)
-IN_MOTION_BOUND = {"nmni_madgwick_improved": 1.1, "nmni_mahony_improved": 1.30}
+#: started in motion (BROAD cut): Madgwick meets the goal (measured 1.07 x VQF); Mahony does not (measured 1.12 x)
+IN_MOTION_BOUND = {"nmni_madgwick_improved": 1.1, "nmni_mahony_improved": 1.15}
 KW = {n: kw for n, kw, _, _ in VARIANTS}
 SMOKE_VARIANTS = ("nmni_madgwick", "nmni_mahony", "complementary", "kalman", *R.IMPROVED)
 

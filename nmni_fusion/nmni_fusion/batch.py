@@ -49,9 +49,10 @@ VARIANTS = [
     ),
     (
         "nmni_mahony_improved",
-        dict(algorithm="mahony", nmni=True, variant="improved"),
+        dict(algorithm="mahony", nmni=True, variant="improved", kp=3.0),
         _M,
-        "improved NMNI-Mahony (strapdown-frame 2nd-order acc low-pass, in-motion bias, heading-only mag), thesis Kp/Ki",
+        "improved NMNI-Mahony (strapdown-frame 2nd-order acc low-pass, in-motion bias, heading-only mag), Kp = 3.0 "
+        "(chosen across the robustness conditions), thesis Ki",
     ),
     (
         "nmni_madgwick_smoother",

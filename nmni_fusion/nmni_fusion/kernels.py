@@ -1452,8 +1452,9 @@ def _improved(s, n, p, still, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc,
                 r2 = d0 * e2 + d1 * e3 - d2 * e0 - d3 * e1
                 r3 = d0 * e3 - d1 * e2 + d2 * e1 - d3 * e0
                 # residual bias in the sensor frame b = −R(q_g)ᵀ ω_δ; integrate with gain 1/τ
-                if p.motion_bias_lp_rotation != 0:
-                    # through the rotation the low-passed specific force saw: b = −R_lpᵀ ω_δ
+                if p.motion_bias_lp_rotation != 0 and s.mb_t < p.motion_bias_tau:
+                    # while the estimate is still being learnt (its gain schedule; a bias from a rest ends it):
+                    # through the rotation the low-passed specific force saw, b = −R_lpᵀ ω_δ
                     rl = s.r_lp
                     bx = rl[0] * r1 + rl[3] * r2 + rl[6] * r3
                     by = rl[1] * r1 + rl[4] * r2 + rl[7] * r3

@@ -293,10 +293,10 @@ class ImprovedParams(ParamSpec):
     )
     motion_bias_lp_rotation: bool = param(
         True,
-        "improved: map the tilt-correction rate back to the sensor frame through "
-        "the strapdown rotation low-passed like the specific force (the rotation "
-        "the correction actually saw, as VQF's motion bias estimate) instead of "
-        "the current one",
+        "improved: while the in-motion bias is being learnt (its gain schedule), map "
+        "the tilt-correction rate back to the sensor frame through the strapdown "
+        "rotation low-passed like the specific force (the rotation the correction "
+        "saw, as VQF's motion bias estimate) instead of the current one",
     )
     mag_init_average: bool = param(
         True,
