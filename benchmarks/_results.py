@@ -52,3 +52,29 @@ def write(a: argparse.Namespace, name: str, figures: dict, **settings: Any) -> N
         f.write("\n")
     os.replace(tmp, path)
     print(f"results written to {path}")
+
+
+def broad_args(doc: str, argv=None) -> argparse.Namespace:
+    """The options of a benchmark on BROAD: ``--data DIR`` plus :func:`add_options`."""
+    ap = argparse.ArgumentParser(description=doc.splitlines()[0])
+    ap.add_argument("--data", default=None, help="BROAD folder (default <repo>/../shared/data/broad)")
+    add_options(ap)
+    return ap.parse_args(argv)
+
+
+def broad_trials(a: argparse.Namespace, name: str, smoke_trials: int, smoke_head_s: float):
+    """The BROAD trials of ``a.data`` (the first ``smoke_trials``, cut to ``smoke_head_s`` s, in a smoke run), or None
+    (after one line saying so) when the data are not there.  Puts the repository on sys.path."""
+    import sys
+
+    sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+    from ptu_reference.evaluation import broad
+
+    data = a.data or broad.default_data_dir()
+    if not os.path.isdir(data):
+        print(f"{name}: BROAD data not found at {data}; nothing to measure")
+        return None
+    trials = broad.load_trials(data)
+    if a.smoke:
+        trials = [t.head(smoke_head_s) for t in trials[:smoke_trials]]
+    return trials

@@ -16,10 +16,7 @@ CC BY 4.0).
 
 from __future__ import annotations
 
-import argparse
 import itertools
-import os
-import sys
 import time
 
 import numpy as np
@@ -85,21 +82,13 @@ def loto(table: np.ndarray) -> tuple[np.ndarray, list[int]]:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--data", default=None, help="BROAD folder (default <repo>/../shared/data/broad)")
-    _results.add_options(ap)
-    a = ap.parse_args(argv)
-    sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+    a = _results.broad_args(__doc__, argv)
+    trials = _results.broad_trials(a, "bench_loto", 3, 8.0)
+    if trials is None:
+        return 0
     from nmni_fusion.batch import estimate
     from ptu_reference.evaluation import broad, peers
 
-    data = a.data or broad.default_data_dir()
-    if not os.path.isdir(data):
-        print(f"bench_loto: BROAD data not found at {data}; nothing to measure")
-        return 0
-    trials = broad.load_trials(data)
-    if a.smoke:
-        trials = [t.head(8.0) for t in trials[:3]]
     t0 = time.perf_counter()
     figures: dict = {}
     for mode in ("6d", "9d"):

@@ -12,9 +12,6 @@ Figures: the mean over the trials of 6D total, 6D inclination and 9D total RMSE.
 
 from __future__ import annotations
 
-import argparse
-import os
-import sys
 import time
 
 import numpy as np
@@ -31,22 +28,14 @@ PROFILES_RUN = ("neutral", "broad")
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--data", default=None, help="BROAD folder (default <repo>/../shared/data/broad)")
-    _results.add_options(ap)
-    a = ap.parse_args(argv)
-    sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+    a = _results.broad_args(__doc__, argv)
+    trials = _results.broad_trials(a, "bench_profiles", 2, 6.0)
+    if trials is None:
+        return 0
     from nmni_fusion.batch import VARIANTS, estimate
     from nmni_fusion.profiles import profile_params
     from ptu_reference.evaluation import broad, peers
 
-    data = a.data or broad.default_data_dir()
-    if not os.path.isdir(data):
-        print(f"bench_profiles: BROAD data not found at {data}; nothing to measure")
-        return 0
-    trials = broad.load_trials(data)
-    if a.smoke:
-        trials = [t.head(6.0) for t in trials[:2]]
     kw_of = {n: kw for n, kw, _, _ in VARIANTS}
     t0 = time.perf_counter()
 

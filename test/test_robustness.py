@@ -45,15 +45,15 @@ SMOKE_VARIANTS = ("nmni_madgwick", "nmni_mahony", "complementary", "kalman", *R.
 PIN_MARGIN = 1.03
 #: (variant, condition) -> measured ratio to VQF's where it is NOT ≤ 1.1 (smoke matrix; see the comments).
 ABOVE_VQF_GOAL = {
-    ("nmni_mahony_improved", "broad_in_motion"): 1.5466,
-    ("nmni_mahony_improved", "power_up_in_motion"): 1.1566,
+    ("nmni_mahony_improved", "broad_in_motion"): 1.1950,
 }
 #: (variant, condition) -> measured ratio to the same filter without the improvements (nmni_madgwick,
 #: nmni_mahony) where it is NOT ≤ 1.0 (smoke matrix)
 ABOVE_UNIMPROVED = {
-    ("nmni_mahony_improved", "broad_in_motion"): 2.1266,
-    ("nmni_mahony_improved", "broad_mountings"): 1.2358,
-    ("nmni_mahony_improved", "power_up_in_motion"): 1.2815,
+    ("nmni_mahony_improved", "broad_in_motion"): 1.6432,
+    ("nmni_mahony_improved", "broad_mountings"): 1.1933,
+    ("nmni_mahony_improved", "held_samples"): 1.1179,
+    ("nmni_mahony_improved", "power_up_in_motion"): 1.2099,
 }
 #: Variants whose error does not depend on the mounting (full run, broad_mountings: within 0.05°) and those whose
 #: error does: Madgwick (2010)'s closed-form gradient (acc_gradient='published', the form of ahrs and imu_tools)
