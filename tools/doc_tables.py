@@ -272,7 +272,9 @@ def profile_figures(path: str) -> str:
         "|---|---|---:|---:|---:|---:|---:|---:|---|",
     ]
     for r in f["rows"].values():
-        cells = " | ".join(f"{_fmt(r[k])} | {_fmt(r[k + '_ratio'], '.2f')}" for k in ("6d_total", "6d_incl", "9d_total"))
+        cells = " | ".join(
+            f"{_fmt(r[k])} | {_fmt(r[k + '_ratio'], '.2f')}" for k in ("6d_total", "6d_incl", "9d_total")
+        )
         peer = "offlineVQF" if r["peer"] == "vqf_offline" else "VQF"
         rows.append(f"| `{r['filter']}` | `{r['profile']}` | {cells} | {peer} |")
     rows.append("")

@@ -51,8 +51,10 @@
     tf_mount_rpy: [0.0, 0.0, 0.0]
     # Madgwick gradient-descent gain β [rad/s]; [0, 10]
     beta: 0.02
-    # 9D magnetometer gradient: 'published' = Madgwick (2010) Jᵀf_b with b = (b_x, 0, b_z) in the report's x-north frame (= ahrs, imu_tools 'nwu'); 'imu_tools_enu' = the same Jᵀf_b with b on the ENU north axis (imu_tools 'enu'); 'tangential' = the suite's earlier form (radial part dropped); one of 'published', 'imu_tools_enu', 'tangential'
-    mag_gradient: "published"
+    # accelerometer gradient: 'general' = Jᵀf of f = q⁻¹ ⊗ (0, e_z) ⊗ q − â (thesis eq. II.29-II.30 as printed; the same error in every mounting); 'published' = Madgwick (2010)'s closed form with |q| = 1 substituted (ahrs, imu_tools; its part along q, and so its step, depend on the mounting); one of 'general', 'published'
+    acc_gradient: "general"
+    # 9D magnetometer gradient: 'general' = Jᵀf_b of f_b = q⁻¹ ⊗ (0, b) ⊗ q − m̂ with b = (0, b_h, b_z) in ENU (thesis eq. II.29-II.30 as printed; mounting-independent); 'published' = Madgwick (2010) Jᵀf_b with b = (b_x, 0, b_z) in the report's x-north frame (= ahrs, imu_tools 'nwu'); 'imu_tools_enu' = the same Jᵀf_b with b on the ENU north axis (imu_tools 'enu'); 'tangential' = the suite's earlier form (radial part dropped); one of 'general', 'published', 'imu_tools_enu', 'tangential'
+    mag_gradient: "general"
     # Mahony proportional gain Kp on e = a × d (+ m × b) [rad/s]; [0, 100]
     kp: 0.7
     # Mahony integral gain Ki [rad/s²]; [0, 100]
@@ -120,7 +122,9 @@
     # improved: average the strapdown-frame specific force over the first acc_lowpass_tau seconds and align the tilt with it fully at every sample (VQF's filter initialisation: a start in motion converges within acc_lowpass_tau), then the regular low-pass and gain; any
     acc_init_average: true
     # improved: initial time constant of the in-motion gyro-bias estimation; it grows with the estimation time up to motion_bias_tau (a bias adopted at rest starts at motion_bias_tau; 0 = always motion_bias_tau) [s]; [0, 1e+06]
-    motion_bias_tau_init: 10.0
+    motion_bias_tau_init: 5.0
+    # improved: while the in-motion bias is being learnt (its gain schedule), map the tilt-correction rate back to the sensor frame through the strapdown rotation low-passed like the specific force (the rotation the correction saw, as VQF's motion bias estimate) instead of the current one; any
+    motion_bias_lp_rotation: true
     # improved 9D: average the first magnetometer headings (correction gain 1, 1/2, 1/3 ... until it falls below the regular gain, as VQF's kMagInit) instead of taking the first sample's heading; any
     mag_init_average: true
     # improved 9D: detect magnetic disturbances (field norm / dip off the reference, after the hard-iron correction) and pause the heading correction meanwhile (nmni_fusion.magdist, after VQF); any

@@ -85,7 +85,18 @@ def test_imu_tools_shipped_config_runs_through_our_node_as_imu_filter_madgwick()
         finally:
             node.destroy_node()
     q_node = _quats(msgs)
-    q_batch = estimate(gyr, acc, mag, rate=RATE, algorithm="madgwick", nmni=False, beta=0.1)
+    # the drop-in runs imu_tools' (Madgwick 2010's) closed-form gradients
+    q_batch = estimate(
+        gyr,
+        acc,
+        mag,
+        rate=RATE,
+        algorithm="madgwick",
+        nmni=False,
+        beta=0.1,
+        acc_gradient="published",
+        mag_gradient="published",
+    )
     np.testing.assert_allclose(np.abs(np.sum(q_node * q_batch, axis=1)), 1.0, atol=1e-9)  # same filter
     err = np.degrees([quat_angle(quat_mul(a, quat_conj(b))) for a, b in zip(q_node[-50:], q_true[-50:])])
     assert err.max() < 2.0

@@ -49,6 +49,9 @@ FILTER_FIELDS = [
     ("acc_init_t", 103, 1),
     ("acc_init_n", 104, 1),
     ("mb_t", 105, 1),
+    ("r_lp", 106, 9),
+    ("r_bw", 115, 18),
+    ("r_bw_init", 133, 1),
 ]
 NMNI_FIELDS = [
     ("count", 0, 1),
@@ -68,6 +71,10 @@ NMNI_FIELDS = [
     ("adopt", 28, 1),
     ("calibrated", 29, 1),
     ("held", 30, 1),
+    ("m_cur", 31, 3),
+    ("m_ref", 34, 3),
+    ("prior", 37, 3),
+    ("prior_ok", 40, 1),
 ]
 KALMAN_FIELDS = [("theta", 0, 1), ("b", 1, 1), ("P", 2, 4)]
 MAG_FIELDS = [
@@ -250,7 +257,8 @@ def test_madgwick_batch_steps_match_ahrs(nine):
     gyr, acc, mag = (a[:600].copy() for a in _data())
     gyr[:] = np.random.default_rng(2).normal(0.0, 0.5, gyr.shape)
     beta, dt = 0.1, 1.0 / RATE
-    cfg = make_config("madgwick", False, beta=beta)
+    # Madgwick (2010)'s closed forms: the ones ahrs runs (the default is the thesis' general form)
+    cfg = make_config("madgwick", False, beta=beta, acc_gradient="published", mag_gradient="published")
     out, status, _, _ = _batch(cfg, gyr, acc, mag if nine else None)
     worst, compared = 0.0, 0
     ref = ahrs_filters.Madgwick(gain=beta, Dt=dt)
