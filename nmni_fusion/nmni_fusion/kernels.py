@@ -478,6 +478,16 @@ def _cal_seed(n, buf, gx, gy, gz, ax, ay, az, use_acc):
 
 
 @njit(cache=True, inline="always")
+def _reject_window(n, b0, b1, b2):
+    """A bias window that was no rest: the bias in use (``b0, b1, b2``) is kept, the window restarts (counted)."""
+    n.bias[0] = b0
+    n.bias[1] = b1
+    n.bias[2] = b2
+    n.cal_restarts += 1.0
+    n.count = 0.0
+
+
+@njit(cache=True, inline="always")
 def _cal_feed(n, buf, p, gx, gy, gz, ax, ay, az, use_acc):
     """Feed one new (not held) raw gyro sample into the start-up calibration: N bias samples, then n threshold
     samples (:func:`_robust_bias`, :func:`_robust_threshold`).  Thesis start-up: a failed window restarts the
@@ -540,11 +550,7 @@ def _cal_feed(n, buf, p, gx, gy, gz, ax, ay, az, use_acc):
                     )
                     if cm < CAL_MAX_TILT_COS:
                         # the field turned during the window (a rotation about the vertical): not a rest
-                        n.bias[0] = old0
-                        n.bias[1] = old1
-                        n.bias[2] = old2
-                        n.cal_restarts += 1.0
-                        n.count = 0.0
+                        _reject_window(n, old0, old1, old2)
                         return
             if first and n.prior_ok > 0.5:
                 if (
@@ -552,12 +558,8 @@ def _cal_feed(n, buf, p, gx, gy, gz, ax, ay, az, use_acc):
                     or abs(n.bias[1] - n.prior[1]) > CAL_PRIOR_TOL
                     or abs(n.bias[2] - n.prior[2]) > CAL_PRIOR_TOL
                 ):
-                    # a steady rotation, not a rest: keep the bias in use, look for another window
-                    n.bias[0] = old0
-                    n.bias[1] = old1
-                    n.bias[2] = old2
-                    n.cal_restarts += 1.0
-                    n.count = 0.0
+                    # a steady rotation, not a rest
+                    _reject_window(n, old0, old1, old2)
                     return
             n.adopt = 1.0
             n.calibrated = 1.0

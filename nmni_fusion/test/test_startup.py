@@ -55,6 +55,15 @@ def _incl_deg(qa, qb):
     return np.degrees(np.arccos(np.clip(np.sum(va * vb, axis=-1), -1, 1)))
 
 
+def _calibrated_per_sample(f, gyr, acc, mag=None):
+    """Run ``f`` sample by sample; per sample, whether a bias has been adopted at a rest."""
+    cal = []
+    for i in range(len(gyr)):
+        f.update(gyr[i], acc[i], None if mag is None else mag[i], dt=1.0 / RATE)
+        cal.append(f.bias_calibrated)
+    return np.array(cal)
+
+
 def _tilt_then_rest(t):
     """Turning about x at 40 deg/s for 3 s (0.5 s ramps), then at rest."""
     w = np.zeros((t.size, 3))
@@ -122,11 +131,7 @@ def test_slow_rotation_at_power_up_is_not_taken_for_a_rest():
 
     t, gyr, acc, q_true = _scene(slow, 12.0, gyr_noise=0.001)
     f = OrientationFilter("mahony", True, variant="improved")
-    cal = []
-    for i in range(t.size):
-        f.update(gyr[i], acc[i], dt=1.0 / RATE)
-        cal.append(f.bias_calibrated)
-    cal = np.array(cal)
+    cal = _calibrated_per_sample(f, gyr, acc)
     assert not cal[t < 6.0].any() and cal[-1]
     np.testing.assert_allclose(f.bias, BIAS, atol=0.002)
 
@@ -225,11 +230,7 @@ def test_steady_turn_after_a_motion_is_not_taken_for_a_rest(algorithm):
     while turning (before, the turn rate was adopted as the bias), the true one at the rest after it."""
     t, gyr, acc, _ = _scene(_tilts_then_yaw_then_rest, 30.0)
     f = OrientationFilter(algorithm, True, variant="improved")
-    cal = []
-    for i in range(t.size):
-        f.update(gyr[i], acc[i], dt=1.0 / RATE)
-        cal.append(f.bias_calibrated)
-    cal = np.array(cal)
+    cal = _calibrated_per_sample(f, gyr, acc)
     assert not cal[t < 23.0].any() and cal[-1]
     np.testing.assert_allclose(f.bias, BIAS, atol=0.003)
 
@@ -248,11 +249,7 @@ def test_9d_steady_turn_at_power_up_is_not_taken_for_a_rest():
     rng = np.random.default_rng(1)
     mag = quat_rotate(quat_conj(q_true), np.array([0.0, 20.0, -40.0])) + rng.normal(0, 0.5, (t.size, 3))
     f = OrientationFilter("madgwick", True, variant="improved", beta=0.02)
-    cal = []
-    for i in range(t.size):
-        f.update(gyr[i], acc[i], mag[i], dt=1.0 / RATE)
-        cal.append(f.bias_calibrated)
-    cal = np.array(cal)
+    cal = _calibrated_per_sample(f, gyr, acc, mag)
     assert not cal[t < 4.0].any() and cal[-1]
     np.testing.assert_allclose(f.bias, BIAS, atol=0.003)
 
