@@ -76,7 +76,7 @@ def estimate(
 ) -> np.ndarray:
     """(N,4) wxyz sensor-to-``world_frame`` orientations of ``algorithm`` (with NMNI gating if ``nmni``).
     ``offline=True``: the non-causal forward-backward smoother of :mod:`nmni_fusion.smoother` over the same
-    filter (also accepts its ``gyr_advance``)."""
+    filter (also accepts its :class:`~nmni_fusion.smoother.SmootherParams`, e.g. ``gyr_advance``)."""
     if not isinstance(offline, (bool, np.bool_)):
         raise ParamError("offline", f"expected a bool, got {offline!r}")
     if offline:

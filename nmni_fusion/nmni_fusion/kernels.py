@@ -1263,9 +1263,7 @@ def _butter(s, ex, ey, ez, tau, dt):
         b0, a1, a2 = butter_coeffs(tau, dt)
         if c_[0] == 0.0:
             for j in range(3):
-                x0 = s.a_lp[j]
-                s.bw[j, 0] = x0 - b0 * x0
-                s.bw[j, 1] = b0 * x0 - a2 * x0
+                _bw_start(s.bw, j, s.a_lp[j], b0, a2)
         c_[0] = dt
         c_[1] = b0
         c_[2] = a1
@@ -1274,12 +1272,24 @@ def _butter(s, ex, ey, ez, tau, dt):
     a1 = c_[2]
     a2 = c_[3]
     for j in range(3):
-        x = ex if j == 0 else (ey if j == 1 else ez)
-        y = b0 * x + s.bw[j, 0]
-        s.bw[j, 0] = 2.0 * b0 * x - a1 * y + s.bw[j, 1]
-        s.bw[j, 1] = b0 * x - a2 * y
-        s.a_lp[j] = y
+        s.a_lp[j] = _bw_step(s.bw, j, ex if j == 0 else (ey if j == 1 else ez), b0, a1, a2)
     return s.a_lp[0], s.a_lp[1], s.a_lp[2]
+
+
+@njit(cache=True, inline="always")
+def _bw_start(st, j, x0, b0, a2):
+    """Row ``j`` of a direct-form-II-transposed Butterworth state ``st`` (m, 2) at the steady state of ``x0``."""
+    st[j, 0] = x0 - b0 * x0
+    st[j, 1] = b0 * x0 - a2 * x0
+
+
+@njit(cache=True, inline="always")
+def _bw_step(st, j, x, b0, a1, a2):
+    """One direct-form-II-transposed Butterworth step of input ``x`` on row ``j`` of ``st``; returns the output."""
+    y = b0 * x + st[j, 0]
+    st[j, 0] = 2.0 * b0 * x - a1 * y + st[j, 1]
+    st[j, 1] = b0 * x - a2 * y
+    return y
 
 
 @njit(cache=True, inline="always")
@@ -1316,16 +1326,10 @@ def _lowpass_rotation(s, p, averaging, k, dt):
         a2 = s.bw_coef[3]
         if s.r_bw_init == 0.0:
             for j in range(9):
-                x0 = s.r_lp[j]  # steady state at the current value (the start-up average)
-                s.r_bw[j, 0] = x0 - b0 * x0
-                s.r_bw[j, 1] = b0 * x0 - a2 * x0
+                _bw_start(s.r_bw, j, s.r_lp[j], b0, a2)  # steady state at the current value (the start-up average)
             s.r_bw_init = 1.0
         for j in range(9):
-            xj = r[j]
-            yj = b0 * xj + s.r_bw[j, 0]
-            s.r_bw[j, 0] = 2.0 * b0 * xj - a1 * yj + s.r_bw[j, 1]
-            s.r_bw[j, 1] = b0 * xj - a2 * yj
-            s.r_lp[j] = yj
+            s.r_lp[j] = _bw_step(s.r_bw, j, r[j], b0, a1, a2)
     else:
         s.r_bw_init = 1.0
         for j in range(9):
@@ -1397,7 +1401,8 @@ def _improved(s, n, p, still, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc,
         s.a_lp[0] = lx
         s.a_lp[1] = ly
         s.a_lp[2] = lz
-        if p.motion_bias_lp_rotation != 0 and p.motion_bias_tau > 0.0:
+        if p.motion_bias_lp_rotation != 0 and 0.0 < p.motion_bias_tau and s.mb_t < p.motion_bias_tau:
+            # only while the in-motion estimate is being learnt (the only time it reads s.r_lp; mb_t never falls)
             _lowpass_rotation(s, p, averaging, k, dt)
         nl = lx * lx + ly * ly + lz * lz
         if averaging and nl > 0.0:

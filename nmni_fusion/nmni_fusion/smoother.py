@@ -191,9 +191,7 @@ def _heading_align(qf: np.ndarray, qb: np.ndarray) -> tuple[np.ndarray, float]:
     ok = np.all(np.isfinite(qf), axis=1) & np.all(np.isfinite(qb), axis=1)
     if not np.any(ok):
         return qb, 0.0
-    d = quat_mul(qf[ok], quat_conj(qb[ok]))
-    d = np.where(d[:, :1] < 0, -d, d)
-    h = 2.0 * np.arctan2(d[:, 3], d[:, 0])
+    h = _twist(qf[ok], qb[ok], np.array([0.0, 0.0, 1.0]))
     off = float(np.arctan2(np.sum(np.sin(h)), np.sum(np.cos(h))))
     qz = quat_from_axis_angle(np.array([0.0, 0.0, 1.0]), np.array(off))
     return quat_mul(qz, qb), off
@@ -347,11 +345,6 @@ def smooth_full(
     algorithm: str = "madgwick",
     nmni: bool = True,
     *,
-    gyr_advance: float | None = None,
-    incl_tau: float | None = None,
-    incl_advance: float | None = None,
-    bias_tau: float | None = None,
-    heading_tau: float | None = None,
     plausibility=None,
     **params,
 ) -> dict:
@@ -368,14 +361,8 @@ def smooth_full(
     from .inputs import as_rows, screen_rows
     from .core import make_config
 
-    given = dict(
-        gyr_advance=gyr_advance,
-        incl_tau=incl_tau,
-        incl_advance=incl_advance,
-        bias_tau=bias_tau,
-        heading_tau=heading_tau,
-    )
-    given.update({k: params.pop(k) for k in SmootherParams.names() if k in params})
+    # the smoother's own parameters (SmootherParams; None = default), the rest go to the passes' filter
+    given = {k: params.pop(k) for k in SmootherParams.names() if k in params}
     sp = SmootherParams.from_dict({k: v for k, v in given.items() if v is not None})
     if params.get("variant") == "improved":
         # the causal output lead would predict forwards in the forward pass and backwards in the reversed one;
