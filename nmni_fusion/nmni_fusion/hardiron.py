@@ -10,8 +10,13 @@ reference through the disturbance.
 
 How (unit-free: every field quantity is divided by the reference norm F):
 
-* **Reference.** F = mean |m| and F_z = mean m·v over the first ``init_time`` s (v = the world vertical in the
-  sensor frame, from the filter's own tilt, which the magnetometer never touches in the improved variant).
+* **Reference.** With ``magdist`` on (the default) and its ``mag_new_first_time`` > 0: ``magdist``'s reference
+  (norm F, and F_z = −sin(dip)·F) once that is confirmed (:func:`set_reference`; until then the tracker is idle
+  and the raw field goes to ``magdist``): a recording that starts in motion with a magnet on the sensor would
+  otherwise make the disturbed field the reference, and the clean field after the magnet is gone would then be
+  rejected for good.  Otherwise F = mean |m| and F_z = mean m·v over the first ``init_time`` s (v = the world
+  vertical in the sensor frame, from the filter's own tilt, which the magnetometer never touches in the improved
+  variant).
 * **Detection.** The raw field is *clean* while |m| is within ``norm_th``·F of F and m·v within ``vert_th``·F
   of F_z.  Clean samples are used as they are and ``b`` stays 0, so an undisturbed recording is never touched.
   After ``min_time`` s of a failed test a disturbance starts: ``b`` = 0 with a wide prior (σ = F).
@@ -47,7 +52,7 @@ unchanged to every printed digit (the field never leaves the clean band).
 
 Limits: the offset must be constant in the sensor frame while it is tracked (a magnet *on* the sensor; a soft-iron
 distortion is not modelled); it is observed only through changes of tilt; an offset already present when the
-filter starts is part of the reference (calibrate the magnetometer: ``imu-calibrate mag``).
+filter starts at rest is part of the reference (calibrate the magnetometer: ``imu-calibrate mag``).
 
 State block (``st[S_HI:S_HI+HI_SIZE]``): the record :data:`HI_STATE` (``hi.b``, ``hi.P``, ``hi.mode`` ...).
 Parameters: the kernels' record ``kernels.FILTER_PARAMS`` (``hp.mag_hard_iron_*`` and ``hp.mag_max_rejection_time``,
@@ -164,6 +169,18 @@ def hard_iron_step(hi, hp, mx, my, mz, vx, vy, vz, dt):
     else:
         hi.t_rej = 0.0
     return flag, cx, cy, cz
+
+
+@njit(cache=True, inline="always")
+def set_reference(hi, norm, vert):
+    """Take the reference from outside instead of averaging it: field norm ``norm`` (sensor unit) and vertical
+    component ``vert`` (relative to the norm, m·v/|m|).  ``kernels._improved`` passes ``magdist``'s reference
+    once that is confirmed (a field that has stayed consistent, or a consistent new field seen in motion), so a
+    start in motion or next to a magnet does not make a disturbed field the tracker's reference."""
+    if hi.ref_count >= 0.0 and norm > 0.0:
+        hi.ref_norm = norm
+        hi.ref_vert = vert
+        hi.ref_count = -1.0
 
 
 @njit(cache=True, inline="always")

@@ -127,9 +127,9 @@ S_BW = 44  # 44..49 improved: 2nd-order Butterworth low-pass state (s0, s1) per 
 S_BWC = 50  # 50..53 improved: Butterworth coefficients cache (dt, b0, a1, a2)
 S_MHOLD = 54  # improved 9D: time left before the clean-field heading gain applies again (s)
 S_MNORM = 56  # norm of the last magnetometer sample (sensor unit; step() normalises m)
-S_MD = 57  # 57..68 improved 9D: magnetic-disturbance detector state (magdist.MD_*)
-S_HI = S_MD + MDK.MD_SIZE + 1  # 70..99 improved 9D: hard-iron tracker state (hardiron.HI_*)
-S_KB = S_HI + HIK.HI_SIZE  # 100..102 Kalman (quaternion form): sensor-frame gyro bias estimate
+S_MD = 57  # 57..72 improved 9D: magnetic-disturbance detector state (magdist.MD_*)
+S_HI = S_MD + MDK.MD_SIZE + 1  # 74..103 improved 9D: hard-iron tracker state (hardiron.HI_*)
+S_KB = S_HI + HIK.HI_SIZE  # 104..106 Kalman (quaternion form): sensor-frame gyro bias estimate
 S_AIT = S_KB + 3  # improved: time since initialisation spent averaging the specific force (s)
 S_AIN = S_AIT + 1  # improved: samples in that average
 S_MBT = S_AIN + 1  # improved: time the in-motion bias has been estimated (s)
@@ -1494,7 +1494,13 @@ def _improved(s, n, p, still, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc,
             # field is not yet trustworthy: no reference is formed, nothing is rejected, the heading follows the
             # raw field (a start in motion would otherwise take a wrongly tilted field as its reference and reject
             # the true one afterwards)
-            if p.mag_hard_iron != 0 and not averaging:
+            md = s.md
+            hi_wait = p.mag_dist_rejection != 0 and p.mag_new_first_time > 0.0 and s.hi.ref_count >= 0.0
+            if hi_wait and md.confirmed > 0.5:
+                # the tracker's reference is the detector's, once confirmed (hardiron.set_reference)
+                HIK.set_reference(s.hi, md.ref_norm, -math.sin(md.ref_dip))
+                hi_wait = False
+            if p.mag_hard_iron != 0 and not averaging and not hi_wait:
                 # hard-iron tracking on the raw field, with the world vertical in the sensor frame from the tilt
                 # (v = R(q_g)ᵀ R(δ)ᵀ z, after this sample's tilt correction; the magnetometer never tilts δ)
                 vx, vy, vz = _rot(s.delta[0], -s.delta[1], -s.delta[2], -s.delta[3], 0.0, 0.0, 1.0)
@@ -1527,18 +1533,15 @@ def _improved(s, n, p, still, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc,
             if kc > 0.0:
                 # a field that has stayed clean for mag_clean_time (no disturbance, no hard-iron activity, the
                 # detector's low-passed norm and dip within mag_clean_band of its bands) is followed at the faster
-                # clean-field gain; anything else restarts the hold
-                md = s.md
+                # clean-field gain; anything else restarts the hold (the detector's provisional first reference,
+                # magdist, decides nothing)
                 bf = p.mag_clean_band
-                if (
-                    md.dist > 0.5
-                    or flag != HIK.USE_RAW
-                    or (
-                        md.ref_norm > 0.0
-                        and (
-                            abs(md.lp_norm - md.ref_norm) > bf * p.mag_norm_th * md.ref_norm
-                            or abs(md.lp_dip - md.ref_dip) > bf * p.mag_dip_th_rad
-                        )
+                if flag != HIK.USE_RAW or (
+                    md.confirmed > 0.5
+                    and (
+                        md.dist > 0.5
+                        or abs(md.lp_norm - md.ref_norm) > bf * p.mag_norm_th * md.ref_norm
+                        or abs(md.lp_dip - md.ref_dip) > bf * p.mag_dip_th_rad
                     )
                 ):
                     s.mag_hold = p.mag_clean_time

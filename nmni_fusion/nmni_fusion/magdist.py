@@ -17,8 +17,20 @@ estimation and magnetic disturbance rejection", Information Fusion 91:187-204, 2
 
 Differences from VQF (kept only where BROAD cross-validation showed they help, see README):
 
-* the first reference is the first sample's field (VQF waits ``magNewFirstTime`` of motion), the filter's
-  initial heading being taken from that same sample;
+* the first reference is the first sample's field (VQF has none until a candidate has been consistent for
+  ``magNewFirstTime`` of motion), the filter's initial heading being taken from that same sample.  It is
+  provisional (``confirmed`` 0) until the field has stayed consistent with it for ``new_first_time`` s (or
+  for ``rest_first_time`` s of rest, below ``new_min_gyr``, before any motion: a sensor switched on at rest
+  keeps its first field as the reference, so a magnet that appears seconds later is a disturbance; a pause
+  after a start in motion confirms nothing), or a candidate has been
+  consistent for ``new_first_time`` s of motion (then the candidate replaces it, as VQF's
+  first reference; while unconfirmed, reference and candidate are running means of their field, not VQF's
+  ``ref_tau`` low-pass, which would keep much of a candidate's first, transitional sample); meanwhile the detector
+  decides nothing, the field is used at the regular gain (VQF uses it
+  at 1/``factor``: its rejection budget starts spent; on BROAD cut to start in motion the regular gain was the
+  better of the two).  A recording that starts in motion, or in a disturbed field, would otherwise
+  keep a wrong first reference, reject the true field for ``new_time`` s and more, and hold the heading of its
+  first seconds;
 * ``recover_tau``: when a disturbance ends, the heading correction runs with the shorter time constant
   ``recover_tau`` for ``recover_time`` s, so the gyro drift accumulated during the rejection is removed
   quickly (0 = off, VQF's behaviour);
@@ -50,7 +62,11 @@ MD_RECOVER_T = 8  # remaining fast-recovery time (s)
 MD_COUNT = 9  # number of disturbed samples (for diagnostics)
 MD_LP_NORM = 10  # low-passed norm / dip of the current field
 MD_LP_DIP = 11
-MD_SIZE = 12
+MD_CONFIRMED = 12  # 1 once the reference is confirmed (mag_new_first_time)
+MD_REF_AGE = 13  # time averaged into the provisional reference (s)
+MD_CAND_AGE = 14  # time averaged into the candidate (s)
+MD_REST_T = 15  # time at rest consistent with the provisional reference (s; −1 once moved before confirmed)
+MD_SIZE = 16
 
 
 #: The state block as a record (:func:`mag_state`): every field a scalar (``md.ref_norm``, ``md.dist``, ...).
@@ -68,6 +84,10 @@ MAG_STATE = slot_record(
         ("count", MD_COUNT, ()),  # number of disturbed samples (diagnostics)
         ("lp_norm", MD_LP_NORM, ()),  # low-passed norm of the current field
         ("lp_dip", MD_LP_DIP, ()),  # low-passed dip of the current field (rad)
+        ("confirmed", MD_CONFIRMED, ()),  # 1 once the reference is confirmed
+        ("ref_age", MD_REF_AGE, ()),  # time averaged into the provisional reference (s)
+        ("cand_age", MD_CAND_AGE, ()),  # time averaged into the candidate (s)
+        ("rest_t", MD_REST_T, ()),  # time at rest consistent with the provisional reference (s)
     ],
     MD_SIZE,
 )
@@ -107,46 +127,77 @@ def mag_gate(md, mp, gyr_norm, norm, dip, kmag, dt):
     norm = md.lp_norm
     dip = md.lp_dip
     moving = gyr_norm >= mp.mag_new_min_gyr_rad
+    first = mp.mag_new_first_time
     if md.ref_norm == 0.0:
-        # first sample: it is the reference (and the filter's initial heading came from it)
+        # first sample: it is the reference (and the filter's initial heading came from it), provisional until
+        # confirmed (a start in motion or in a disturbed field gives a wrong one)
         md.ref_norm = norm
         md.ref_dip = dip
         md.cand_norm = norm
         md.cand_dip = dip
         md.undist_t = mp.mag_min_undisturbed_time
         md.dist = 0.0
+        md.confirmed = 0.0 if first > 0.0 else 1.0
+        md.ref_age = dt
+        md.cand_age = dt
+        md.rest_t = 0.0
         return kmag
     was = md.dist > 0.5
+    confirmed = md.confirmed > 0.5
+    if not confirmed and moving:
+        md.rest_t = -1.0  # moved before it was confirmed: no longer a sensor switched on at rest
     rn = md.ref_norm
     if abs(norm - rn) < nth * rn and abs(dip - md.ref_dip) < dth:
         md.undist_t += dt
         if md.undist_t >= mp.mag_min_undisturbed_time:
             md.dist = 0.0
-            md.ref_norm += kref * (norm - rn)
-            md.ref_dip += kref * (dip - md.ref_dip)
+            kr = kref
+            if not confirmed:
+                # a provisional reference is the running mean of the field consistent with it
+                md.ref_age += dt
+                kr = max(kref, dt / md.ref_age) if md.ref_age > 0.0 else kref
+            md.ref_norm += kr * (norm - rn)
+            md.ref_dip += kr * (dip - md.ref_dip)
+        if not confirmed:
+            if md.rest_t >= 0.0:
+                md.rest_t += dt
+            if md.undist_t >= first or md.rest_t >= mp.mag_rest_first_time:
+                md.confirmed = 1.0
     else:
         md.undist_t = 0.0
+        if md.rest_t > 0.0:
+            md.rest_t = 0.0
         md.dist = 1.0
     cn = md.cand_norm
     if abs(norm - cn) < nth * cn and abs(dip - md.cand_dip) < dth:
         if moving:
             md.cand_t += dt
-        md.cand_norm += kref * (norm - cn)
-        md.cand_dip += kref * (dip - md.cand_dip)
-        if md.dist > 0.5 and md.cand_t >= mp.mag_new_time:
+        kc = kref
+        if not confirmed:
+            # the first candidate is the running mean of its field (it may become the first confirmed reference)
+            md.cand_age += dt
+            kc = max(kref, dt / md.cand_age) if md.cand_age > 0.0 else kref
+        md.cand_norm += kc * (norm - cn)
+        md.cand_dip += kc * (dip - md.cand_dip)
+        if md.dist > 0.5 and (md.cand_t >= mp.mag_new_time or (not confirmed and md.cand_t >= first)):
             md.ref_norm = md.cand_norm
             md.ref_dip = md.cand_dip
             md.dist = 0.0
             md.undist_t = mp.mag_min_undisturbed_time
+            md.confirmed = 1.0
     else:
         md.cand_t = 0.0
         md.cand_norm = norm
         md.cand_dip = dip
+        md.cand_age = dt
     k = kmag
     fac = mp.mag_rejection_factor
     if md.dist > 0.5:
         md.count += 1.0
-        if md.reject_t <= mp.mag_max_rejection_time:
+        if md.confirmed < 0.5:
+            # a provisional reference decides nothing: the field is used as it is (regular gain)
+            pass
+        elif md.reject_t <= mp.mag_max_rejection_time:
             md.reject_t += dt
             k = 0.0
         else:

@@ -186,3 +186,34 @@ def test_parameters_reach_the_kernel():
     assert p.mag_hard_iron and p.mag_hard_iron_vert_th == pytest.approx(0.2)
     assert p.mag_hard_iron_ok_time == pytest.approx(0.7) and p.mag_max_rejection_time == pytest.approx(33.0)
     assert not K.params_view(OrientationFilter(mag_hard_iron=False, **KW).config.fp).mag_hard_iron
+
+
+def test_switched_on_in_motion_with_the_magnet_on_the_reference_is_the_clean_field():
+    """Switched on while tumbling with the magnet already on the sensor: the first second's field is no
+    reference.  With magdist (the default) the tracker takes magdist's reference once that is confirmed: not
+    while the magnet is on (its field changes with every tilt), but the clean field after it is taken off; the
+    heading is then on the truth.  Averaging the first second instead (mag_new_first_time = 0, the tracker's own
+    reference) makes the disturbed field the reference, and the clean field is rejected from then on."""
+    t, gyr, acc, q, rng = rest_then_rates(
+        lambda tt: np.stack([0.9 * np.sin(0.7 * tt), 0.8 * np.cos(0.45 * tt), 0.7 * np.sin(0.3 * tt) + 0.3], axis=1),
+        9000,
+        RATE,
+        11,
+        acc_noise=0.03,
+        rest=0.0,
+        g=G,
+    )
+    gyr = gyr + rng.normal(0, 0.001, gyr.shape)
+    mag = quat_rotate(quat_conj(q), np.tile(FIELD, (len(t), 1))) + rng.normal(0, 0.3, (len(t), 3))
+    t_off = 30.0
+    mag[t < t_off] += OFFSET
+    kw = dict(KW, mag_dist_rejection=True)
+    hi, qe, mode, b = run_per_sample(gyr, acc, mag, **kw)
+    clean = np.linalg.norm(FIELD)
+    assert hi.ref_count == -1.0 and abs(hi.ref_norm - clean) < 0.05 * clean, (hi.ref_norm, clean)
+    late = t > t_off + 30.0
+    e_new = heading_err_deg(qe, q)
+    assert e_new[late].max() < 2.0, e_new[late].max()
+    assert (mode[late] == 0).all()
+    e_old = heading_err_deg(estimate(gyr, acc, mag, RATE, **dict(kw, mag_new_first_time=0.0)), q)
+    assert e_old[late].mean() > 2.0 * e_new[late].mean() + 2.0, (e_old[late].mean(), e_new[late].mean())

@@ -103,3 +103,55 @@ def test_rejection_off_by_default_and_invalid_magnet_params_rejected():
         estimate(gyr, acc, mag, RATE, mag_norm_th=-1.0, **KW)
     with pytest.raises(ParamError, match="mag_rejection_factor"):
         estimate(gyr, acc, mag, RATE, mag_rejection_factor=math.inf, **KW)
+
+
+def started_in_a_disturbed_field(n=9000, seed=6, t_clear=20.0):
+    """Switched on in motion (turning at about 1.2 rad/s) with a magnet on the sensor (a 20 µT sensor-frame offset, so the field's
+    norm and dip change with every heading), which is taken off at t_clear s: the first sample's field is a wrong
+    reference."""
+    t, w, q, acc, rng = rest_then_rates(
+        lambda tt: np.stack([0.1 * np.sin(0.5 * tt), 0.1 * np.cos(0.4 * tt), 0.3 * np.sin(0.25 * tt) + 1.2], axis=1),
+        n,
+        RATE,
+        seed,
+        acc_noise=0.03,
+        rest=0.0,
+        g=G,
+    )
+    mag = quat_rotate(quat_conj(q), np.tile(FIELD, (n, 1))) + rng.normal(0, 0.2, (n, 3))
+    mag[t < t_clear] += np.array([20.0, 0.0, 5.0])
+    gyr = w + rng.normal(0, 0.001, (n, 3))
+    return t, gyr, acc, mag, q, t_clear
+
+
+def test_a_first_reference_in_a_disturbed_field_is_replaced_within_mag_new_first_time():
+    """Started in motion in a disturbed field, the first sample's field is a wrong reference.  It stays
+    provisional: the clean field, consistent in motion for mag_new_first_time (5 s), replaces it (not after
+    mag_new_time, 20 s), and the heading is on the truth soon after; meanwhile the detector decides nothing (the
+    field is used at the regular gain, never rejected).  mag_new_first_time = 0 (the first sample's field taken as confirmed) keeps the wrong
+    reference and rejects the true field for 20 s of motion."""
+    t, gyr, acc, mag, q, t_clear = started_in_a_disturbed_field()
+    f = OrientationFilter(mag_dist_rejection=True, **KW)
+    md = K.state_views(f.st).md
+    conf = np.zeros(len(t), dtype=bool)
+    ref = np.zeros(len(t))
+    gain_zero = 0
+    for k in range(len(t)):
+        f.update(gyr[k], acc[k], mag[k], 1.0 / RATE)
+        conf[k] = md.confirmed > 0.5
+        ref[k] = md.ref_norm
+        gain_zero += int(md.dist > 0.5 and md.reject_t > 0.0)
+    clean = np.linalg.norm(FIELD)
+    # never confirmed in the disturbed field (it changes with every heading); confirmed with the clean field
+    # within mag_new_first_time (+ the low-pass and band margins) of the magnet's end
+    assert not conf[t < t_clear].any()
+    k_conf = int(np.argmax(conf))
+    assert conf[-1] and t_clear < t[k_conf] < t_clear + 7.0, t[k_conf]
+    assert abs(ref[-1] - clean) < 0.05 * clean, (ref[-1], clean)
+    # the provisional reference never rejected (the rejection budget was never used)
+    assert gain_zero == 0
+    e_new = heading_err_deg(estimate(gyr, acc, mag, RATE, mag_dist_rejection=True, **KW), q)
+    e_old = heading_err_deg(estimate(gyr, acc, mag, RATE, mag_dist_rejection=True, mag_new_first_time=0.0, **KW), q)
+    late = (t > t_clear + 20.0) & (t < t_clear + 30.0)
+    assert e_new[late].max() < 2.0, e_new[late].max()
+    assert e_old[late].mean() > 2.0 * e_new[late].mean() + 2.0, (e_old[late].mean(), e_new[late].mean())

@@ -43,15 +43,15 @@ FILTER_FIELDS = [
     ("bw_coef", 50, 4),
     ("mag_hold", 54, 1),
     ("m_norm", 56, 1),
-    ("md", 57, 12),
-    ("hi", 70, 30),
-    ("b_kf", 100, 3),
-    ("acc_init_t", 103, 1),
-    ("acc_init_n", 104, 1),
-    ("mb_t", 105, 1),
-    ("r_lp", 106, 9),
-    ("r_bw", 115, 18),
-    ("r_bw_init", 133, 1),
+    ("md", 57, 16),
+    ("hi", 74, 30),
+    ("b_kf", 104, 3),
+    ("acc_init_t", 107, 1),
+    ("acc_init_n", 108, 1),
+    ("mb_t", 109, 1),
+    ("r_lp", 110, 9),
+    ("r_bw", 119, 18),
+    ("r_bw_init", 137, 1),
 ]
 NMNI_FIELDS = [
     ("count", 0, 1),
@@ -93,6 +93,10 @@ MAG_FIELDS = [
             "count",
             "lp_norm",
             "lp_dip",
+            "confirmed",
+            "ref_age",
+            "cand_age",
+            "rest_t",
         )
     )
 ]
