@@ -287,3 +287,30 @@ def test_started_in_motion_against_vqf():
         r = smooth_full(c.gyr, c.acc, None, c.rate, **kw)
         e_s, e_f = R.inclination_rmse(r["q"], c), R.inclination_rmse(r["q_forward"], c)
         assert e_s <= 1.05 * e_f, (c.name, e_s, e_f)
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(1800)
+def test_started_in_motion_9d_against_vqf():
+    """9D, BROAD cut to start 2 s into its movement phase, total RMSE from 5 s after power-up, mean over the
+    trials: the improved variants within the goal (1.1 x VQF's on the same data).  With the first field taken as
+    a confirmed reference (mag_new_first_time 0: a tilt still being aligned, or a magnet already on the sensor),
+    the true field was rejected afterwards: 1.68 x VQF, 47.9 deg on 33_disturbed_attached_magnet_2cm against
+    VQF's 11.6; that setting is checked to stay worse, so that the test can fail."""
+    _need_vqf()
+    cut = [R.cut_in_motion(t) for t in _trials()]
+    vqf = np.mean([R.metrics(peers.run_vqf(c.gyr, c.acc, c.mag, c.rate), c, "9d")["total_rmse_deg"] for c in cut])
+    for name in R.IMPROVED:
+        errs = []
+        for c in cut:
+            q = estimate(c.gyr, c.acc, c.mag, rate=c.rate, **KW[name])
+            assert R.check_output(q, c) == "", (name, c.name)
+            errs.append(R.metrics(q, c, "9d")["total_rmse_deg"])
+        assert np.mean(errs) <= R.GOAL * vqf, (name, np.mean(errs), vqf)
+    old = [
+        R.metrics(estimate(c.gyr, c.acc, c.mag, rate=c.rate, **KW["nmni_madgwick_improved"], mag_new_first_time=0.0), c, "9d")[
+            "total_rmse_deg"
+        ]
+        for c in cut
+    ]
+    assert np.mean(old) > 1.2 * R.GOAL * vqf, (np.mean(old), vqf)

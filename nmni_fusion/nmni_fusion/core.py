@@ -265,6 +265,19 @@ class OrientationFilter:
         return 1.0 / k
 
     @property
+    def mag_reference(self) -> str | None:
+        """The 9D disturbance detector's field reference (:mod:`nmni_fusion.magdist`): 'none' (no field seen
+        yet, or the tilt still being aligned), 'provisional' (the first field, not yet confirmed: the detector
+        decides nothing meanwhile) or 'confirmed'; None unless the improved variant runs the detector."""
+        p = self.config.record
+        if not (p.improved and p.mag_dist_rejection and p.mag_k > 0.0):
+            return None
+        md = K.state_views(self.st).md
+        if not float(md.ref_norm) > 0.0:
+            return "none"
+        return "confirmed" if float(md.confirmed) > 0.5 else "provisional"
+
+    @property
     def hard_iron(self) -> dict | None:
         """The 9D hard-iron tracker (:mod:`nmni_fusion.hardiron`), None unless this filter runs it (improved
         variant with ``mag_hard_iron``): ``state`` ('clean', 'rejecting', 'compensating'), ``offset`` (sensor

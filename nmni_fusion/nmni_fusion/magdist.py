@@ -19,11 +19,12 @@ Differences from VQF (kept only where BROAD cross-validation showed they help, s
 
 * the first reference is the first sample's field (VQF has none until a candidate has been consistent for
   ``magNewFirstTime`` of motion), the filter's initial heading being taken from that same sample.  It is
-  provisional (``confirmed`` 0) until the field has stayed consistent with it for ``new_first_time`` s (or
+  provisional (``confirmed`` 0) until the field has stayed within half the bands (:data:`FIRST_BAND`) of it
+  for ``new_first_time`` s (or
   for ``rest_first_time`` s of rest, below ``new_min_gyr``, before any motion: a sensor switched on at rest
   keeps its first field as the reference, so a magnet that appears seconds later is a disturbance; a pause
-  after a start in motion confirms nothing), or a candidate has been
-  consistent for ``new_first_time`` s of motion (then the candidate replaces it, as VQF's
+  after a start in motion confirms nothing), or a candidate has been consistent (to half the bands) for
+  ``new_first_time`` s of motion (then the candidate replaces it, as VQF's
   first reference; while unconfirmed, reference and candidate are running means of their field, not VQF's
   ``ref_tau`` low-pass, which would keep much of a candidate's first, transitional sample); meanwhile the detector
   decides nothing, the field is used at the regular gain (VQF uses it
@@ -65,8 +66,14 @@ MD_LP_DIP = 11
 MD_CONFIRMED = 12  # 1 once the reference is confirmed (mag_new_first_time)
 MD_REF_AGE = 13  # time averaged into the provisional reference (s)
 MD_CAND_AGE = 14  # time averaged into the candidate (s)
-MD_REST_T = 15  # time at rest consistent with the provisional reference (s; −1 once moved before confirmed)
-MD_SIZE = 16
+MD_MOVED = 15  # 1 once the sensor moved (≥ mag_new_min_gyr) before the reference was confirmed
+MD_FIRST_T = 16  # time the field has stayed within FIRST_BAND of the bands of the provisional reference (s)
+MD_SIZE = 17
+
+#: the first reference is confirmed, and a first candidate accepted, on this fraction of the disturbance bands (a
+#: magnet on the sensor that changes the field by less than the bands, e.g. BROAD's 4 cm trial, would otherwise
+#: confirm its own field in 5 s of motion)
+FIRST_BAND = 0.5
 
 
 #: The state block as a record (:func:`mag_state`): every field a scalar (``md.ref_norm``, ``md.dist``, ...).
@@ -87,7 +94,8 @@ MAG_STATE = slot_record(
         ("confirmed", MD_CONFIRMED, ()),  # 1 once the reference is confirmed
         ("ref_age", MD_REF_AGE, ()),  # time averaged into the provisional reference (s)
         ("cand_age", MD_CAND_AGE, ()),  # time averaged into the candidate (s)
-        ("rest_t", MD_REST_T, ()),  # time at rest consistent with the provisional reference (s)
+        ("moved", MD_MOVED, ()),  # 1 once the sensor moved before the reference was confirmed
+        ("first_t", MD_FIRST_T, ()),  # time within FIRST_BAND of the provisional reference's bands (s)
     ],
     MD_SIZE,
 )
@@ -140,12 +148,11 @@ def mag_gate(md, mp, gyr_norm, norm, dip, kmag, dt):
         md.confirmed = 0.0 if first > 0.0 else 1.0
         md.ref_age = dt
         md.cand_age = dt
-        md.rest_t = 0.0
+        md.moved = 0.0
+        md.first_t = 0.0
         return kmag
     was = md.dist > 0.5
     confirmed = md.confirmed > 0.5
-    if not confirmed and moving:
-        md.rest_t = -1.0  # moved before it was confirmed: no longer a sensor switched on at rest
     rn = md.ref_norm
     if abs(norm - rn) < nth * rn and abs(dip - md.ref_dip) < dth:
         md.undist_t += dt
@@ -158,18 +165,24 @@ def mag_gate(md, mp, gyr_norm, norm, dip, kmag, dt):
                 kr = max(kref, dt / md.ref_age) if md.ref_age > 0.0 else kref
             md.ref_norm += kr * (norm - rn)
             md.ref_dip += kr * (dip - md.ref_dip)
-        if not confirmed:
-            if md.rest_t >= 0.0:
-                md.rest_t += dt
-            if md.undist_t >= first or md.rest_t >= mp.mag_rest_first_time:
-                md.confirmed = 1.0
     else:
         md.undist_t = 0.0
-        if md.rest_t > 0.0:
-            md.rest_t = 0.0
         md.dist = 1.0
+    cb = 1.0
+    if not confirmed:
+        # confirmed once within FIRST_BAND of the bands for new_first_time s (switched on at rest, before any
+        # motion: rest_first_time s)
+        cb = FIRST_BAND
+        if moving:
+            md.moved = 1.0
+        if abs(norm - rn) < cb * nth * rn and abs(dip - md.ref_dip) < cb * dth:
+            md.first_t += dt
+        else:
+            md.first_t = 0.0
+        if md.first_t >= (first if md.moved > 0.5 else mp.mag_rest_first_time):
+            md.confirmed = 1.0
     cn = md.cand_norm
-    if abs(norm - cn) < nth * cn and abs(dip - md.cand_dip) < dth:
+    if abs(norm - cn) < cb * nth * cn and abs(dip - md.cand_dip) < cb * dth:
         if moving:
             md.cand_t += dt
         kc = kref
@@ -179,7 +192,7 @@ def mag_gate(md, mp, gyr_norm, norm, dip, kmag, dt):
             kc = max(kref, dt / md.cand_age) if md.cand_age > 0.0 else kref
         md.cand_norm += kc * (norm - cn)
         md.cand_dip += kc * (dip - md.cand_dip)
-        if md.dist > 0.5 and (md.cand_t >= mp.mag_new_time or (not confirmed and md.cand_t >= first)):
+        if (md.dist > 0.5 and md.cand_t >= mp.mag_new_time) or (not confirmed and md.cand_t >= first):
             md.ref_norm = md.cand_norm
             md.ref_dip = md.cand_dip
             md.dist = 0.0

@@ -583,6 +583,9 @@ class FusionNode(Node):
         tau = self.filter.heading_tau if npar.use_mag else None
         if tau is not None:
             kv["mag_heading_tau_s"] = float(tau)
+        mref = self.filter.mag_reference if npar.use_mag else None
+        if mref is not None:
+            kv["mag_reference"] = mref
         if hi is not None:
             kv["mag_hard_iron_state"] = hi["state"]
             kv["mag_offset_norm"] = float(np.linalg.norm(hi["offset"]))

@@ -194,7 +194,7 @@ def test_switched_on_in_motion_with_the_magnet_on_the_reference_is_the_clean_fie
     while the magnet is on (its field changes with every tilt), but the clean field after it is taken off; the
     heading is then on the truth.  Averaging the first second instead (mag_new_first_time = 0, the tracker's own
     reference) makes the disturbed field the reference, and the clean field is rejected from then on."""
-    t, gyr, acc, q, rng = rest_then_rates(
+    t, w, q, acc, rng = rest_then_rates(
         lambda tt: np.stack([0.9 * np.sin(0.7 * tt), 0.8 * np.cos(0.45 * tt), 0.7 * np.sin(0.3 * tt) + 0.3], axis=1),
         9000,
         RATE,
@@ -203,7 +203,7 @@ def test_switched_on_in_motion_with_the_magnet_on_the_reference_is_the_clean_fie
         rest=0.0,
         g=G,
     )
-    gyr = gyr + rng.normal(0, 0.001, gyr.shape)
+    gyr = w + rng.normal(0, 0.001, w.shape)
     mag = quat_rotate(quat_conj(q), np.tile(FIELD, (len(t), 1))) + rng.normal(0, 0.3, (len(t), 3))
     t_off = 30.0
     mag[t < t_off] += OFFSET

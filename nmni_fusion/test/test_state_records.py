@@ -43,15 +43,15 @@ FILTER_FIELDS = [
     ("bw_coef", 50, 4),
     ("mag_hold", 54, 1),
     ("m_norm", 56, 1),
-    ("md", 57, 16),
-    ("hi", 74, 30),
-    ("b_kf", 104, 3),
-    ("acc_init_t", 107, 1),
-    ("acc_init_n", 108, 1),
-    ("mb_t", 109, 1),
-    ("r_lp", 110, 9),
-    ("r_bw", 119, 18),
-    ("r_bw_init", 137, 1),
+    ("md", 57, 17),
+    ("hi", 75, 30),
+    ("b_kf", 105, 3),
+    ("acc_init_t", 108, 1),
+    ("acc_init_n", 109, 1),
+    ("mb_t", 110, 1),
+    ("r_lp", 111, 9),
+    ("r_bw", 120, 18),
+    ("r_bw_init", 138, 1),
 ]
 NMNI_FIELDS = [
     ("count", 0, 1),
@@ -96,7 +96,8 @@ MAG_FIELDS = [
             "confirmed",
             "ref_age",
             "cand_age",
-            "rest_t",
+            "moved",
+            "first_t",
         )
     )
 ]
