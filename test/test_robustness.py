@@ -308,9 +308,9 @@ def test_started_in_motion_9d_against_vqf():
             errs.append(R.metrics(q, c, "9d")["total_rmse_deg"])
         assert np.mean(errs) <= R.GOAL * vqf, (name, np.mean(errs), vqf)
     old = [
-        R.metrics(estimate(c.gyr, c.acc, c.mag, rate=c.rate, **KW["nmni_madgwick_improved"], mag_new_first_time=0.0), c, "9d")[
-            "total_rmse_deg"
-        ]
+        R.metrics(
+            estimate(c.gyr, c.acc, c.mag, rate=c.rate, **KW["nmni_madgwick_improved"], mag_new_first_time=0.0), c, "9d"
+        )["total_rmse_deg"]
         for c in cut
     ]
     assert np.mean(old) > 1.2 * R.GOAL * vqf, (np.mean(old), vqf)
