@@ -32,10 +32,8 @@ from nmni_fusion.batch import VARIANTS, estimate  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results" / "robustness.json"
 DATA = broad.default_data_dir()
-#: started in motion: the bound on the mean inclination RMSE as a ratio to VQF's.  The goal is 1.1; measured
-#: with the shipped defaults 1.125 (Madgwick) and 1.35 (Mahony): these bounds hold the measured state, the goal is
-#: not met yet for either
-#: started in motion (BROAD cut): Madgwick meets the goal (measured 1.07 x VQF); Mahony does not (measured 1.12 x)
+#: started in motion (BROAD cut): the bound on the mean inclination RMSE as a ratio to VQF's.  The goal is 1.1:
+#: Madgwick meets it (measured 1.08 x VQF); Mahony does not (measured 1.13 x), its bound holds the measured state
 IN_MOTION_BOUND = {"nmni_madgwick_improved": 1.1, "nmni_mahony_improved": 1.15}
 KW = {n: kw for n, kw, _, _ in VARIANTS}
 SMOKE_VARIANTS = ("nmni_madgwick", "nmni_mahony", "complementary", "kalman", *R.IMPROVED)
@@ -45,15 +43,15 @@ SMOKE_VARIANTS = ("nmni_madgwick", "nmni_mahony", "complementary", "kalman", *R.
 PIN_MARGIN = 1.03
 #: (variant, condition) -> measured ratio to VQF's where it is NOT ≤ 1.1 (smoke matrix; see the comments).
 ABOVE_VQF_GOAL = {
-    ("nmni_mahony_improved", "broad_in_motion"): 1.1950,
+    ("nmni_mahony_improved", "broad_in_motion"): 1.1276,
 }
 #: (variant, condition) -> measured ratio to the same filter without the improvements (nmni_madgwick,
 #: nmni_mahony) where it is NOT ≤ 1.0 (smoke matrix)
 ABOVE_UNIMPROVED = {
-    ("nmni_mahony_improved", "broad_in_motion"): 1.6432,
+    ("nmni_mahony_improved", "broad_in_motion"): 1.5504,
     ("nmni_mahony_improved", "broad_mountings"): 1.1933,
     ("nmni_mahony_improved", "held_samples"): 1.1179,
-    ("nmni_mahony_improved", "power_up_in_motion"): 1.2099,
+    ("nmni_mahony_improved", "power_up_in_motion"): 1.2053,
 }
 #: Variants whose error does not depend on the mounting (full run, broad_mountings: within 0.05°) and those whose
 #: error does: Madgwick (2010)'s closed-form gradient (acc_gradient='published', the form of ahrs and imu_tools)

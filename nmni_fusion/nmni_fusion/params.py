@@ -282,7 +282,7 @@ class ImprovedParams(ParamSpec):
         "acc_lowpass_tau), then the regular low-pass and gain",
     )
     motion_bias_tau_init: float = param(
-        5.0,
+        3.0,
         "improved: initial time constant of the in-motion gyro-bias "
         "estimation; it grows with the estimation time up to "
         "motion_bias_tau (a bias adopted at rest starts at motion_bias_tau; "
