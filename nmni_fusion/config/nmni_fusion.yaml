@@ -157,9 +157,9 @@
     mag_min_undisturbed_time: 0.5
     # improved 9D: moving time of a consistent new field before it replaces the reference [s]; [0, 100000]
     mag_new_time: 20.0
-    # improved 9D: the first reference (the first sample's field) is provisional until the field has stayed consistent with it (at rest: mag_rest_first_time), or a consistent new field has been seen in motion, for this long; meanwhile the detector decides nothing (the field is used at the regular gain; after VQF's magNewFirstTime; 0 = the first sample's field is the reference at once) [s]; [0, 100000]
+    # improved 9D: the first reference (the first sample's field) is provisional until the field has stayed within half the disturbance bands of it (at rest: mag_rest_first_time), or a new field consistent to half the bands has been seen in motion, for this long; meanwhile the detector decides nothing (the field is used at the regular gain; after VQF's magNewFirstTime; 0 = the first sample's field is the reference at once) [s]; [0, 100000]
     mag_new_first_time: 5.0
-    # improved 9D: switched on at rest (below mag_new_min_gyr, no motion yet) the first reference is confirmed once the field has stayed consistent with it for this long (else mag_new_first_time) [s]; [0, 100000]
+    # improved 9D: switched on at rest (below mag_new_min_gyr, no motion yet) the first reference is confirmed once the field has stayed within half the disturbance bands of it for this long (else mag_new_first_time) [s]; [0, 100000]
     mag_rest_first_time: 1.0
     # improved 9D: longest full rejection of a disturbed magnetometer (then at 1/mag_rejection_factor of the gain) [s]; [0, 100000]
     mag_max_rejection_time: 60.0

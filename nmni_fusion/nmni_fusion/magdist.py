@@ -11,27 +11,25 @@ estimation and magnetic disturbance rejection", Information Fusion 91:187-204, 2
   (``-asin(m_z/|m|)`` in the world frame) within ``dip_th`` of the reference dip, for at least
   ``min_undisturbed`` s; the reference follows the undisturbed field with time constant ``ref_tau``;
 * a *new* field (a candidate that stayed consistent for ``new_time`` s of motion) replaces the reference
-  (e.g. a permanently changed environment); the first reference is taken from the first sample;
+  (e.g. a permanently changed environment); VQF's first reference is the first candidate consistent for
+  ``magNewFirstTime`` of motion;
 * while disturbed the heading correction is off for up to ``max_reject`` s (then it runs at 1/``factor`` of its
   gain), the rejection budget recharges at ``factor``× real time while undisturbed.
 
 Differences from VQF (kept only where BROAD cross-validation showed they help, see README):
 
-* the first reference is the first sample's field (VQF has none until a candidate has been consistent for
-  ``magNewFirstTime`` of motion), the filter's initial heading being taken from that same sample.  It is
-  provisional (``confirmed`` 0) until the field has stayed within half the bands (:data:`FIRST_BAND`) of it
-  for ``new_first_time`` s (or
-  for ``rest_first_time`` s of rest, below ``new_min_gyr``, before any motion: a sensor switched on at rest
-  keeps its first field as the reference, so a magnet that appears seconds later is a disturbance; a pause
-  after a start in motion confirms nothing), or a candidate has been consistent (to half the bands) for
-  ``new_first_time`` s of motion (then the candidate replaces it, as VQF's
-  first reference; while unconfirmed, reference and candidate are running means of their field, not VQF's
-  ``ref_tau`` low-pass, which would keep much of a candidate's first, transitional sample); meanwhile the detector
-  decides nothing, the field is used at the regular gain (VQF uses it
-  at 1/``factor``: its rejection budget starts spent; on BROAD cut to start in motion the regular gain was the
-  better of the two).  A recording that starts in motion, or in a disturbed field, would otherwise
-  keep a wrong first reference, reject the true field for ``new_time`` s and more, and hold the heading of its
-  first seconds;
+* the first reference is the first sample's field after the tilt alignment (VQF has none until a candidate has
+  been consistent for ``magNewFirstTime`` of motion), the filter's initial heading being taken from that same
+  sample.  It is provisional (``confirmed`` 0) until the field has stayed within :data:`FIRST_BAND` (half) of the
+  bands around it for ``new_first_time`` s (switched on at rest, below ``new_min_gyr`` and before any motion:
+  ``rest_first_time`` s, so a magnet that appears seconds later is a disturbance; a pause after a start in
+  motion confirms nothing), or until a candidate has been consistent to half the bands for ``new_first_time`` s
+  of motion, which then replaces it (as VQF's first reference).  While unconfirmed, reference and candidate are
+  running means of their field (VQF's ``ref_tau`` low-pass would keep much of a candidate's first, transitional
+  sample), and the detector decides nothing: the field is used at the regular gain (VQF uses 1/``factor`` of it,
+  its rejection budget starting spent; on BROAD cut to start in motion the regular gain was the better of the
+  two).  Otherwise a recording that starts in motion, or in a disturbed field, keeps a wrong first reference and
+  rejects the true field;
 * ``recover_tau``: when a disturbance ends, the heading correction runs with the shorter time constant
   ``recover_tau`` for ``recover_time`` s, so the gyro drift accumulated during the rejection is removed
   quickly (0 = off, VQF's behaviour);

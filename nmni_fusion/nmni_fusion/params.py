@@ -410,8 +410,8 @@ class ImprovedParams(ParamSpec):
     mag_new_first_time: float = param(
         5.0,
         "improved 9D: the first reference (the first sample's field) is provisional until the field has "
-        "stayed consistent with it (at rest: mag_rest_first_time), or a consistent new field has been seen "
-        "in motion, for this long; "
+        "stayed within half the disturbance bands of it (at rest: mag_rest_first_time), or a new field "
+        "consistent to half the bands has been seen in motion, for this long; "
         "meanwhile the detector decides nothing (the field is used at the regular gain; after VQF's "
         "magNewFirstTime; 0 = the first sample's field is the reference at once)",
         unit="s",
@@ -421,7 +421,8 @@ class ImprovedParams(ParamSpec):
     mag_rest_first_time: float = param(
         1.0,
         "improved 9D: switched on at rest (below mag_new_min_gyr, no motion yet) the first reference is "
-        "confirmed once the field has stayed consistent with it for this long (else mag_new_first_time)",
+        "confirmed once the field has stayed within half the disturbance bands of it for this long (else "
+        "mag_new_first_time)",
         unit="s",
         min=0.0,
         max=1e5,
