@@ -111,6 +111,13 @@ def mag_views(b):
 
 
 @njit(cache=True, inline="always")
+def _mean_gain(age, kref, dt):
+    """Gain of a running mean over ``age`` s of samples ``dt`` apart, never below the low-pass gain ``kref`` it
+    turns into."""
+    return max(kref, dt / age) if age > 0.0 else kref
+
+
+@njit(cache=True, inline="always")
 def mag_gate(md, mp, gyr_norm, norm, dip, kmag, dt):
     """Update the detector state ``md`` (:data:`MAG_STATE` record) with one world-frame field sample (``norm`` in
     the sensor's unit, ``dip`` rad) under the parameters ``mp`` (the ``kernels.FILTER_PARAMS`` record); return the
@@ -160,7 +167,7 @@ def mag_gate(md, mp, gyr_norm, norm, dip, kmag, dt):
             if not confirmed:
                 # a provisional reference is the running mean of the field consistent with it
                 md.ref_age += dt
-                kr = max(kref, dt / md.ref_age) if md.ref_age > 0.0 else kref
+                kr = _mean_gain(md.ref_age, kref, dt)
             md.ref_norm += kr * (norm - rn)
             md.ref_dip += kr * (dip - md.ref_dip)
     else:
@@ -187,7 +194,7 @@ def mag_gate(md, mp, gyr_norm, norm, dip, kmag, dt):
         if not confirmed:
             # the first candidate is the running mean of its field (it may become the first confirmed reference)
             md.cand_age += dt
-            kc = max(kref, dt / md.cand_age) if md.cand_age > 0.0 else kref
+            kc = _mean_gain(md.cand_age, kref, dt)
         md.cand_norm += kc * (norm - cn)
         md.cand_dip += kc * (dip - md.cand_dip)
         if (md.dist > 0.5 and md.cand_t >= mp.mag_new_time) or (not confirmed and md.cand_t >= first):
