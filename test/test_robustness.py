@@ -312,3 +312,49 @@ def test_started_in_motion_9d_against_vqf():
         for c in cut
     ]
     assert np.mean(old) > 1.2 * R.GOAL * vqf, (np.mean(old), vqf)
+
+
+@pytest.fixture(scope="module")
+def held_scene():
+    """The held_samples scene (gyro new every 2nd read, accelerometer every 4th, read at 100 Hz), one seed."""
+    return R.scene(seed=0, name="held_samples", **R.SCENES["held_samples"])
+
+
+@pytest.mark.timeout(600)
+def test_held_accelerometer_keeps_its_strapdown_value(held_scene):
+    """A held accelerometer sample was measured at the attitude it arrived at.  The improved variants keep its
+    strapdown-frame value (acc_held_strapdown); rotating every repeat with the current attitude tilted it by the
+    rotation since then (measured on this scene: 0.29 deg inclination RMSE against 0.06 deg).  Both improved
+    variants: at most half the error of that setting and no worse than the same filter without the improvements."""
+    c = held_scene
+    for name, plain in R.IMPROVED.items():
+        e_new = R.inclination_rmse(estimate(c.gyr, c.acc, None, rate=c.rate, **KW[name]), c)
+        e_old = R.inclination_rmse(estimate(c.gyr, c.acc, None, rate=c.rate, **KW[name], acc_held_strapdown=False), c)
+        e_plain = R.inclination_rmse(estimate(c.gyr, c.acc, None, rate=c.rate, **KW[plain]), c)
+        assert e_new <= 0.5 * e_old, (name, e_new, e_old)
+        assert e_new <= e_plain, (name, e_new, e_plain)
+
+
+@pytest.mark.timeout(600)
+def test_smoother_on_held_samples_not_worse_than_its_forward_pass(held_scene):
+    """The smoother's backward pass reads each held accelerometer value as new at the instant it was measured
+    (smoother.reverse_held) and its inclination refinement interpolates between the measured rows; before, the
+    refinement rotated every repeat with the current attitude (0.25 deg against the forward pass' 0.05 deg)."""
+    from nmni_fusion.smoother import smooth_full
+
+    c = held_scene
+    kw = {k: v for k, v in KW["nmni_madgwick_smoother"].items() if k != "offline"}
+    r = smooth_full(c.gyr, c.acc, None, c.rate, **kw)
+    e_s, e_f, e_b = (R.inclination_rmse(r[k], c) for k in ("q", "q_forward", "q_backward"))
+    assert e_s <= 1.05 * e_f, (e_s, e_f)
+    assert e_b <= 1.5 * e_f, (e_b, e_f)
+
+
+def test_reverse_held_gives_each_value_at_its_measurement_instant():
+    from nmni_fusion.smoother import reverse_held
+
+    a = np.array([[1.0, 0, 0]] * 3 + [[2.0, 0, 0]] * 3 + [[3.0, 0, 0]] * 2)
+    got = reverse_held(a)[::-1][:, 0]
+    np.testing.assert_allclose(got, [1, 2, 2, 2, 3, 3, 3, 3])
+    b = np.arange(12.0).reshape(4, 3)
+    np.testing.assert_allclose(reverse_held(b), b[::-1])

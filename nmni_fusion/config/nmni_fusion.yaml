@@ -121,6 +121,8 @@
     output_lead: 0.0
     # improved: average the strapdown-frame specific force over the first acc_lowpass_tau seconds and align the tilt with it fully at every sample (VQF's filter initialisation: a start in motion converges within acc_lowpass_tau), then the regular low-pass and gain; any
     acc_init_average: true
+    # improved: a repeated (held) accelerometer sample keeps the strapdown-frame value it had when it was new (a held sample was measured at that earlier attitude); False = rotate it again with the current strapdown attitude; any
+    acc_held_strapdown: true
     # improved: initial time constant of the in-motion gyro-bias estimation; it grows with the estimation time up to motion_bias_tau (a bias adopted at rest starts at motion_bias_tau; 0 = always motion_bias_tau) [s]; [0, 1e+06]
     motion_bias_tau_init: 3.0
     # improved: while the in-motion bias is being learnt (its gain schedule), map the tilt-correction rate back to the sensor frame through the strapdown rotation low-passed like the specific force (the rotation the correction saw, as VQF's motion bias estimate) instead of the current one; any

@@ -136,7 +136,10 @@ S_MBT = S_AIN + 1  # improved: time the in-motion bias has been estimated (s)
 S_RLP = S_MBT + 1  # improved: the strapdown rotation R(q_g) low-passed like the specific force (3x3, row-major)
 S_RBW = S_RLP + 9  # improved: its Butterworth state (s0, s1) per element
 S_RBWI = S_RBW + 18  # improved: 1 once that Butterworth state has been started (at steady state)
-STATE_SIZE = S_RBWI + 1
+S_AHR = S_RBWI + 1  # improved: 3 the last raw specific force (a repeat of it is a held sample)
+S_AHE = S_AHR + 3  # improved: 3 that sample in the strapdown frame I, rotated when it was new
+S_AHV = S_AHE + 3  # improved: 1 once S_AHR / S_AHE hold a sample
+STATE_SIZE = S_AHV + 1
 KF_SIZE = 6  # one Kalman axis [θ, b, P00, P01, P10, P11]
 
 
@@ -174,6 +177,9 @@ FILTER_STATE = slot_record(
         ("r_lp", S_RLP, (9,)),  # improved: R(q_g) low-passed like the specific force (row-major)
         ("r_bw", S_RBW, (9, 2)),  # improved: its Butterworth state (s0, s1) per element
         ("r_bw_init", S_RBWI, ()),  # improved: 1 once that state has been started
+        ("a_raw_prev", S_AHR, (3,)),  # improved: the last raw specific force
+        ("a_held_e", S_AHE, (3,)),  # improved: that sample in frame I, rotated when it was new
+        ("a_held_ok", S_AHV, ()),  # improved: 1 once the two above hold a sample
     ],
     STATE_SIZE,
 )
@@ -737,6 +743,7 @@ def _init(s, ax, ay, az, mx, my, mz, use_mag, acc_norm):
     for k in range(9):
         s.r_lp[k] = 1.0 if k % 4 == 0 else 0.0
     s.r_bw_init = 0.0
+    s.a_held_ok = 0.0
     s.init = 1.0
 
 
@@ -1378,7 +1385,25 @@ def _improved(s, n, p, still, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc,
         gz -= s.b_motion[2]
     _integrate(s.q_g, gx, gy, gz, dt)
     if use_acc:
-        ex, ey, ez = _rotate(s.q_g, ax, ay, az)
+        if (
+            p.acc_held_strapdown != 0
+            and s.a_held_ok > 0.5
+            and ax == s.a_raw_prev[0]
+            and ay == s.a_raw_prev[1]
+            and az == s.a_raw_prev[2]
+        ):
+            # a held (repeated) sample was measured at the attitude it arrived at: keep its strapdown-frame value
+            # (rotating it with the current q_g would tilt it by the rotation since then)
+            ex, ey, ez = s.a_held_e[0], s.a_held_e[1], s.a_held_e[2]
+        else:
+            ex, ey, ez = _rotate(s.q_g, ax, ay, az)
+            s.a_raw_prev[0] = ax
+            s.a_raw_prev[1] = ay
+            s.a_raw_prev[2] = az
+            s.a_held_e[0] = ex
+            s.a_held_e[1] = ey
+            s.a_held_e[2] = ez
+            s.a_held_ok = 1.0
         averaging = p.acc_init_average != 0 and s.acc_init_t < tau
         if averaging:
             # start-up (VQF's filter initialisation): the first τ seconds of the strapdown-frame specific force are

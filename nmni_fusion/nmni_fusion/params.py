@@ -281,6 +281,12 @@ class ImprovedParams(ParamSpec):
         "(VQF's filter initialisation: a start in motion converges within "
         "acc_lowpass_tau), then the regular low-pass and gain",
     )
+    acc_held_strapdown: bool = param(
+        True,
+        "improved: a repeated (held) accelerometer sample keeps the strapdown-frame "
+        "value it had when it was new (a held sample was measured at that earlier "
+        "attitude); False = rotate it again with the current strapdown attitude",
+    )
     motion_bias_tau_init: float = param(
         3.0,
         "improved: initial time constant of the in-motion gyro-bias "

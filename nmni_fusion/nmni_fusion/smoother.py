@@ -82,7 +82,15 @@ from imu_driver.common.quaternion import (
     quat_to_rotvec,
 )
 
-__all__ = ["SmootherParams", "smooth", "smooth_full", "advance", "reverse_gyr", "refine_inclination"]
+__all__ = [
+    "SmootherParams",
+    "smooth",
+    "smooth_full",
+    "advance",
+    "reverse_gyr",
+    "reverse_held",
+    "refine_inclination",
+]
 
 
 @dataclass(frozen=True)
@@ -185,6 +193,28 @@ def reverse_gyr(g: np.ndarray) -> np.ndarray:
     if g.shape[0] == 0:
         return g.copy()
     return np.ascontiguousarray(np.concatenate([-g[-1:], -g[:0:-1]]))
+
+
+def _new_rows(a: np.ndarray) -> np.ndarray:
+    """True on each row that is not an exact repeat of the row before it (the first row is new)."""
+    new = np.ones(a.shape[0], dtype=bool)
+    new[1:] = np.any(a[1:] != a[:-1], axis=1)
+    return new
+
+
+def reverse_held(a: np.ndarray) -> np.ndarray:
+    """The accelerometer rows of the time-reversed recording as a reversed *held* stream.  A held run (one
+    sample repeated until the next arrives) was measured at its first row; read backwards, row ``k`` is given the
+    next measurement at or after it (the first row of the next run), so that each value appears new in the
+    reversed stream at the instant it was measured, as the forward stream's do.  Rows of the last run keep their
+    value.  Without repeats this is ``a[::-1]``."""
+    a = np.asarray(a)
+    n = a.shape[0]
+    if n == 0:
+        return a[::-1].copy()
+    starts = np.flatnonzero(_new_rows(a))
+    pos = np.minimum(np.searchsorted(starts, np.arange(n), side="left"), starts.size - 1)
+    return np.ascontiguousarray(a[starts[pos]][::-1])
 
 
 def _heading_align(qf: np.ndarray, qb: np.ndarray) -> tuple[np.ndarray, float]:
@@ -328,7 +358,12 @@ def refine_inclination(
     w = np.where(ok[:, None], g - b, ws)
     qi = np.empty_like(qs)
     K.strapdown(np.ascontiguousarray(qs[0]), np.ascontiguousarray(w), dt, qi)
-    a_i = _fill(np.where(ok[:, None], quat_rotate(qi, np.where(ok[:, None], a, 0.0)), 0.0), ok)
+    # a held accelerometer row (a repeat) was measured at its run's first row: only the measured rows are rotated
+    # into the strapdown frame, the repeats are interpolated between them (no hold delay in the zero-phase pass)
+    ok_a = ok & _new_rows(a)
+    if not ok_a.any():
+        ok_a = ok
+    a_i = _fill(np.where(ok_a[:, None], quat_rotate(qi, np.where(ok_a[:, None], a, 0.0)), 0.0), ok_a)
     v = quat_rotate(quat_conj(qi), _zero_phase(a_i, incl_tau, dt))
     u = quat_rotate(quat_conj(qs), np.broadcast_to(np.asarray(up, dtype=np.float64), v.shape))
     r = quat_from_two_vectors(v, u)
@@ -380,8 +415,9 @@ def smooth_full(
         plausibility if plausibility is not None else Plausibility(WIDE), g, a, m if plausibility is not None else None
     )
     g2 = advance(g, sp.gyr_advance)
+    a_b = reverse_held(a)
     fw = estimate_full(g2, a, None, rate, config=cfg)
-    bw = estimate_full(reverse_gyr(g2), a[::-1].copy(), None, rate, config=cfg)
+    bw = estimate_full(reverse_gyr(g2), a_b, None, rate, config=cfg)
     qf = fw["q"]
     qb, off = _heading_align(qf, np.ascontiguousarray(bw["q"][::-1]))
     qs = _fuse(qf, qb)
@@ -393,9 +429,7 @@ def smooth_full(
     qm = None
     if m is not None:
         qm = estimate_full(g2, a, m, rate, config=cfg)["q"]
-        qmb = np.ascontiguousarray(
-            estimate_full(reverse_gyr(g2), a[::-1].copy(), m[::-1].copy(), rate, config=cfg)["q"][::-1]
-        )
+        qmb = np.ascontiguousarray(estimate_full(reverse_gyr(g2), a_b, m[::-1].copy(), rate, config=cfg)["q"][::-1])
         qs = _magnetic_heading(qs, qm, qmb, up, sp, 1.0 / float(rate))
         q = _magnetic_heading(q, qm, qmb, up, sp, 1.0 / float(rate))
     return {

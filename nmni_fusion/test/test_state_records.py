@@ -52,6 +52,9 @@ FILTER_FIELDS = [
     ("r_lp", 111, 9),
     ("r_bw", 120, 18),
     ("r_bw_init", 138, 1),
+    ("a_raw_prev", 139, 3),
+    ("a_held_e", 142, 3),
+    ("a_held_ok", 145, 1),
 ]
 NMNI_FIELDS = [
     ("count", 0, 1),
