@@ -32,9 +32,8 @@ from nmni_fusion.batch import VARIANTS, estimate  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results" / "robustness.json"
 DATA = broad.default_data_dir()
-#: started in motion (BROAD cut): the bound on the mean inclination RMSE as a ratio to VQF's.  The goal is 1.1:
-#: Madgwick meets it (measured 1.08 x VQF); Mahony does not (measured 1.13 x), its bound holds the measured state
-IN_MOTION_BOUND = {"nmni_madgwick_improved": 1.1, "nmni_mahony_improved": 1.15}
+#: started in motion (BROAD cut): the bound on the mean inclination RMSE as a ratio to VQF's (the goal, 1.1)
+IN_MOTION_BOUND = {"nmni_madgwick_improved": 1.1, "nmni_mahony_improved": 1.1}
 KW = {n: kw for n, kw, _, _ in VARIANTS}
 SMOKE_VARIANTS = ("nmni_madgwick", "nmni_mahony", "complementary", "kalman", *R.IMPROVED)
 
@@ -278,6 +277,14 @@ def test_started_in_motion_against_vqf():
             assert R.check_output(q, c) == "", (name, c.name)
             errs.append(R.inclination_rmse(q, c))
         assert np.mean(errs) <= bound * vqf, (name, np.mean(errs), vqf)
+    # without the shorter acc low-pass before the first rest (acc_lowpass_tau_uncal) Mahony was above the goal
+    old = [
+        R.inclination_rmse(
+            estimate(c.gyr, c.acc, None, rate=c.rate, **KW["nmni_mahony_improved"], acc_lowpass_tau_uncal=0.0), c
+        )
+        for c in cut
+    ]
+    assert np.mean(old) > R.GOAL * vqf, (np.mean(old), vqf)
     from nmni_fusion.smoother import smooth_full
 
     for c in cut:
@@ -358,3 +365,22 @@ def test_reverse_held_gives_each_value_at_its_measurement_instant():
     np.testing.assert_allclose(got, [1, 2, 2, 2, 3, 3, 3, 3])
     b = np.arange(12.0).reshape(4, 3)
     np.testing.assert_allclose(reverse_held(b), b[::-1])
+
+
+@pytest.mark.timeout(600)
+def test_acc_lowpass_before_the_first_rest_changes_nothing_on_a_start_at_rest():
+    """acc_lowpass_tau_uncal only acts before a bias is adopted at a first rest; a scene that starts at rest adopts
+    it during the start-up average, so the output is the same as without it.  Started in motion (power-up in
+    motion), both improved variants are then no worse than the plain NMNI filters."""
+    c = R.scene(seed=0, name="rate_100hz", **R.SCENES["rate_100hz"])
+    for name in R.IMPROVED:
+        q = estimate(c.gyr, c.acc, c.mag, rate=c.rate, **KW[name])
+        q0 = estimate(c.gyr, c.acc, c.mag, rate=c.rate, **KW[name], acc_lowpass_tau_uncal=0.0)
+        np.testing.assert_allclose(q, q0, atol=1e-12)
+    p = R.scene(seed=0, name="power_up_in_motion", **R.SCENES["power_up_in_motion"])
+    for name, plain in R.IMPROVED.items():
+        e = R.inclination_rmse(estimate(p.gyr, p.acc, None, rate=p.rate, **KW[name]), p)
+        e_off = R.inclination_rmse(estimate(p.gyr, p.acc, None, rate=p.rate, **KW[name], acc_lowpass_tau_uncal=0.0), p)
+        e_plain = R.inclination_rmse(estimate(p.gyr, p.acc, None, rate=p.rate, **KW[plain]), p)
+        assert e < e_off, (name, e, e_off)
+        assert e <= e_plain * 1.05, (name, e, e_plain)

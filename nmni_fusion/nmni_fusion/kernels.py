@@ -139,7 +139,8 @@ S_RBWI = S_RBW + 18  # improved: 1 once that Butterworth state has been started 
 S_AHR = S_RBWI + 1  # improved: 3 the last raw specific force (a repeat of it is a held sample)
 S_AHE = S_AHR + 3  # improved: 3 that sample in the strapdown frame I, rotated when it was new
 S_AHV = S_AHE + 3  # improved: 1 once S_AHR / S_AHE hold a sample
-STATE_SIZE = S_AHV + 1
+S_TAU = S_AHV + 1  # improved: the acc low-pass time constant in use (s; 0 = none yet)
+STATE_SIZE = S_TAU + 1
 KF_SIZE = 6  # one Kalman axis [θ, b, P00, P01, P10, P11]
 
 
@@ -180,6 +181,7 @@ FILTER_STATE = slot_record(
         ("a_raw_prev", S_AHR, (3,)),  # improved: the last raw specific force
         ("a_held_e", S_AHE, (3,)),  # improved: that sample in frame I, rotated when it was new
         ("a_held_ok", S_AHV, ()),  # improved: 1 once the two above hold a sample
+        ("acc_tau", S_TAU, ()),  # improved: the acc low-pass time constant in use (s)
     ],
     STATE_SIZE,
 )
@@ -744,6 +746,7 @@ def _init(s, ax, ay, az, mx, my, mz, use_mag, acc_norm):
         s.r_lp[k] = 1.0 if k % 4 == 0 else 0.0
     s.r_bw_init = 0.0
     s.a_held_ok = 0.0
+    s.acc_tau = 0.0
     s.init = 1.0
 
 
@@ -1376,6 +1379,16 @@ def _improved(s, n, p, still, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc,
     for j in range(3):
         n.prior[j] = n.bias[j] + s.b_motion[j]
     tau = p.acc_lowpass_tau
+    if 0.0 < p.acc_lowpass_tau_uncal < tau and n.calibrated < 0.5:
+        # no bias from a rest yet (a start in motion): the strapdown frame drifts with the unknown bias, the
+        # specific force is trusted more until the first rest
+        tau = p.acc_lowpass_tau_uncal
+    if tau != s.acc_tau:
+        if s.acc_tau > 0.0:
+            # the time constant changed: both low-passes restart at the steady state of their current value
+            s.bw_coef[0] = 0.0
+            s.r_bw_init = 0.0
+        s.acc_tau = tau
     k = dt / (tau + dt)
     kmag = p.mag_k
     if not still and p.motion_bias_tau > 0.0:

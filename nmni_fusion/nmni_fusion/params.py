@@ -166,6 +166,16 @@ class ImprovedParams(ParamSpec):
         min=0.0,
         max=1e3,
     )
+    acc_lowpass_tau_uncal: float = param(
+        2.0,
+        "improved (Madgwick/Mahony): acc_lowpass_tau until a gyro bias has been "
+        "adopted at a first rest (a start in motion: the gyro is less trustworthy "
+        "while its bias is still learnt in motion); never longer than "
+        "acc_lowpass_tau (0 = off: always acc_lowpass_tau)",
+        unit="s",
+        min=0.0,
+        max=1e3,
+    )
     mag_tau: float = param(
         20.0,
         "improved (Madgwick/Mahony) 9D: time constant of the heading-only "

@@ -55,6 +55,7 @@ FILTER_FIELDS = [
     ("a_raw_prev", 139, 3),
     ("a_held_e", 142, 3),
     ("a_held_ok", 145, 1),
+    ("acc_tau", 146, 1),
 ]
 NMNI_FIELDS = [
     ("count", 0, 1),
