@@ -41,16 +41,13 @@ SMOKE_VARIANTS = ("nmni_madgwick", "nmni_mahony", "complementary", "kalman", *R.
 #: Margin on a pinned ratio: the ratio may grow by this factor before the test fails.
 PIN_MARGIN = 1.03
 #: (variant, condition) -> measured ratio to VQF's where it is NOT ≤ 1.1 (smoke matrix; see the comments).
-ABOVE_VQF_GOAL = {
-    ("nmni_mahony_improved", "broad_in_motion"): 1.1276,
-}
+ABOVE_VQF_GOAL: dict = {}
 #: (variant, condition) -> measured ratio to the same filter without the improvements (nmni_madgwick,
-#: nmni_mahony) where it is NOT ≤ 1.0 (smoke matrix)
+#: nmni_mahony) where it is NOT ≤ 1.0 (smoke matrix: two BROAD trials, one seed; the full matrix of
+#: benchmarks/results/robustness.json meets it on both: 0.16 and 0.99)
 ABOVE_UNIMPROVED = {
-    ("nmni_mahony_improved", "broad_in_motion"): 1.5504,
-    ("nmni_mahony_improved", "broad_mountings"): 1.1933,
-    ("nmni_mahony_improved", "held_samples"): 1.1179,
-    ("nmni_mahony_improved", "power_up_in_motion"): 1.2053,
+    ("nmni_mahony_improved", "broad_mountings"): 1.1939,
+    ("nmni_mahony_improved", "power_up_in_motion"): 1.1335,
 }
 #: Variants whose error does not depend on the mounting (full run, broad_mountings: within 0.05°) and those whose
 #: error does: Madgwick (2010)'s closed-form gradient (acc_gradient='published', the form of ahrs and imu_tools)

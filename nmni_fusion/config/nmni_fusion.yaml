@@ -89,7 +89,7 @@
     tilt_form: "quaternion"
     # improved (Madgwick/Mahony): time constant of the low-pass of the raw specific force in the gyro-strapdown frame before the tilt correction (0 = off) [s]; [0, 1000]
     acc_lowpass_tau: 3.0
-    # improved (Madgwick/Mahony): acc_lowpass_tau until a gyro bias has been adopted at a first rest (a start in motion: the gyro is less trustworthy while its bias is still learnt in motion); never longer than acc_lowpass_tau (0 = off: always acc_lowpass_tau) [s]; [0, 1000]
+    # improved (Madgwick/Mahony, with NMNI): acc_lowpass_tau until a gyro bias has been adopted at a first rest (a start in motion: the gyro is less trustworthy while its bias is still learnt in motion); never longer than acc_lowpass_tau (0 = off: always acc_lowpass_tau) [s]; [0, 1000]
     acc_lowpass_tau_uncal: 2.0
     # improved (Madgwick/Mahony) 9D: time constant of the heading-only magnetometer correction; with mag_tau_clean > 0 it applies while the field is or was recently disturbed (0 = no magnetometer correction) [s]; [0, 10000]
     mag_tau: 20.0

@@ -1379,7 +1379,7 @@ def _improved(s, n, p, still, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc,
     for j in range(3):
         n.prior[j] = n.bias[j] + s.b_motion[j]
     tau = p.acc_lowpass_tau
-    if 0.0 < p.acc_lowpass_tau_uncal < tau and n.calibrated < 0.5:
+    if 0.0 < p.acc_lowpass_tau_uncal < tau and p.nmni != 0 and n.calibrated < 0.5:
         # no bias from a rest yet (a start in motion): the strapdown frame drifts with the unknown bias, the
         # specific force is trusted more until the first rest
         tau = p.acc_lowpass_tau_uncal

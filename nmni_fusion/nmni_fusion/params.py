@@ -168,9 +168,9 @@ class ImprovedParams(ParamSpec):
     )
     acc_lowpass_tau_uncal: float = param(
         2.0,
-        "improved (Madgwick/Mahony): acc_lowpass_tau until a gyro bias has been "
-        "adopted at a first rest (a start in motion: the gyro is less trustworthy "
-        "while its bias is still learnt in motion); never longer than "
+        "improved (Madgwick/Mahony, with NMNI): acc_lowpass_tau until a gyro bias "
+        "has been adopted at a first rest (a start in motion: the gyro is less "
+        "trustworthy while its bias is still learnt in motion); never longer than "
         "acc_lowpass_tau (0 = off: always acc_lowpass_tau)",
         unit="s",
         min=0.0,
