@@ -208,7 +208,8 @@ def scene(
     """A simulated LSM9DS1 (imu_driver.sim.sensor error model: noise, quantisation, a random turn-on gyro bias of
     0.5 deg/s rms, magnetometer) read at ``rate`` Hz, turning with smooth body rates (``amp_dps``) from
     ``motion_start`` to ``motion_stop`` (default ``seconds`` − 8) and at rest otherwise; returned as a
-    :class:`broad.Trial` (mag in µT, ``quat`` the exact truth, ``movement`` the motion window).  ``vertical``:
+    :class:`broad.Trial` (mag in µT, ``quat`` the exact truth in the magnetic-north frame of the simulated
+    field, ``movement`` the motion window).  ``vertical``:
     mounted with its x axis up.  ``jitter``: the sample instants scatter by that fraction of a sample period
     (rms) while the data are stamped on the nominal grid.  ``gyr_hold`` / ``acc_hold``: the gyro (acc, mag) only
     updates every that many reads and repeats its value in between."""
@@ -249,6 +250,12 @@ def scene(
         mag = mag[idx]
     t = np.arange(n) / rate
     movement = (t >= motion_start) & (t <= stop)
+    # the truth in the frame of the simulated field's magnetic north (ENU rotated about up by the declination, +4.5°
+    # for the default Berlin field): a 9D filter can only find magnetic north, so a truth on true north would give
+    # every filter the same constant heading error (in use, the node's ``declination`` parameter corrects it)
+    decl = math.atan2(sim.b_enu[0], sim.b_enu[1])
+    qd = np.array([math.cos(0.5 * decl), 0.0, 0.0, math.sin(0.5 * decl)])
+    q = quat_mul(np.broadcast_to(qd, q.shape), q)
     return broad.Trial(name, float(rate), gyr, acc, mag, q, movement)
 
 
