@@ -340,6 +340,23 @@ def test_held_accelerometer_keeps_its_strapdown_value(held_scene):
 
 
 @pytest.mark.timeout(600)
+def test_held_magnetometer_keeps_its_strapdown_value(held_scene):
+    """9D on the same scene (the magnetometer repeats with the accelerometer): a held magnetometer sample keeps
+    its strapdown-frame value too.  Both improved variants: 9D total RMSE at most 0.6 x that with every repeat
+    rotated with the current attitude (measured: 0.14 and 0.15 deg against 0.45), and below the same filter
+    without the improvements."""
+    c = held_scene
+
+    def tot(**kw):
+        return R.metrics(estimate(c.gyr, c.acc, c.mag, rate=c.rate, **kw), c, "9d")["total_rmse_deg"]
+
+    for name, plain in R.IMPROVED.items():
+        e_new, e_old, e_plain = tot(**KW[name]), tot(**KW[name], acc_held_strapdown=False), tot(**KW[plain])
+        assert e_new <= 0.6 * e_old, (name, e_new, e_old)
+        assert e_new <= e_plain, (name, e_new, e_plain)
+
+
+@pytest.mark.timeout(600)
 def test_smoother_on_held_samples_not_worse_than_its_forward_pass(held_scene):
     """The smoother's backward pass reads each held accelerometer value as new at the instant it was measured
     (smoother.reverse_held) and its inclination refinement interpolates between the measured rows; before, the

@@ -123,7 +123,7 @@
     output_lead: 0.0
     # improved: average the strapdown-frame specific force over the first acc_lowpass_tau seconds and align the tilt with it fully at every sample (VQF's filter initialisation: a start in motion converges within acc_lowpass_tau), then the regular low-pass and gain; any
     acc_init_average: true
-    # improved: a repeated (held) accelerometer sample keeps the strapdown-frame value it had when it was new (a held sample was measured at that earlier attitude); False = rotate it again with the current strapdown attitude; any
+    # improved: a repeated (held) accelerometer or magnetometer sample keeps the strapdown-frame value it had when it was new (a held sample was measured at that earlier attitude); False = rotate it again with the current strapdown attitude; any
     acc_held_strapdown: true
     # improved: initial time constant of the in-motion gyro-bias estimation; it grows with the estimation time up to motion_bias_tau (a bias adopted at rest starts at motion_bias_tau; 0 = always motion_bias_tau) [s]; [0, 1e+06]
     motion_bias_tau_init: 3.0

@@ -140,7 +140,10 @@ S_AHR = S_RBWI + 1  # improved: 3 the last raw specific force (a repeat of it is
 S_AHE = S_AHR + 3  # improved: 3 that sample in the strapdown frame I, rotated when it was new
 S_AHV = S_AHE + 3  # improved: 1 once S_AHR / S_AHE hold a sample
 S_TAU = S_AHV + 1  # improved: the acc low-pass time constant in use (s; 0 = none yet)
-STATE_SIZE = S_TAU + 1
+S_MHR = S_TAU + 1  # improved 9D: 3 the last raw (normalised) magnetometer sample (a repeat of it is held)
+S_MHE = S_MHR + 3  # improved 9D: 3 that sample in the strapdown frame I, rotated when it was new
+S_MHV = S_MHE + 3  # improved 9D: 1 once S_MHR / S_MHE hold a sample
+STATE_SIZE = S_MHV + 1
 KF_SIZE = 6  # one Kalman axis [θ, b, P00, P01, P10, P11]
 
 
@@ -182,6 +185,9 @@ FILTER_STATE = slot_record(
         ("a_held_e", S_AHE, (3,)),  # improved: that sample in frame I, rotated when it was new
         ("a_held_ok", S_AHV, ()),  # improved: 1 once the two above hold a sample
         ("acc_tau", S_TAU, ()),  # improved: the acc low-pass time constant in use (s)
+        ("m_raw_prev", S_MHR, (3,)),  # improved 9D: the last raw (normalised) magnetometer sample
+        ("m_held_e", S_MHE, (3,)),  # improved 9D: that sample in frame I, rotated when it was new
+        ("m_held_ok", S_MHV, ()),  # improved 9D: 1 once the two above hold a sample
     ],
     STATE_SIZE,
 )
@@ -747,6 +753,7 @@ def _init(s, ax, ay, az, mx, my, mz, use_mag, acc_norm):
     s.r_bw_init = 0.0
     s.a_held_ok = 0.0
     s.acc_tau = 0.0
+    s.m_held_ok = 0.0
     s.init = 1.0
 
 
@@ -1527,6 +1534,7 @@ def _improved(s, n, p, still, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc,
                     s.b_motion[j] = v
         if use_mag and kmag > 0.0:
             gn = math.sqrt(gx * gx + gy * gy + gz * gz)
+            rmx, rmy, rmz = mx, my, mz  # the sample as it came (before a hard-iron correction)
             flag = HIK.USE_RAW
             # while the tilt is still being aligned (the start-up average of the specific force) the world-frame
             # field is not yet trustworthy: no reference is formed, nothing is rejected, the heading follows the
@@ -1555,7 +1563,24 @@ def _improved(s, n, p, still, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc,
                     else:
                         flag = HIK.REJECT
             # field in the world frame through the full estimate: m_E = R(δ) R(q_g) m
-            ix, iy, iz = _rotate(s.q_g, mx, my, mz)
+            if (
+                p.acc_held_strapdown != 0
+                and s.m_held_ok > 0.5
+                and rmx == s.m_raw_prev[0]
+                and rmy == s.m_raw_prev[1]
+                and rmz == s.m_raw_prev[2]
+            ):
+                # a held (repeated) sample was measured at the attitude it arrived at (as the accelerometer's)
+                ix, iy, iz = s.m_held_e[0], s.m_held_e[1], s.m_held_e[2]
+            else:
+                ix, iy, iz = _rotate(s.q_g, mx, my, mz)
+                s.m_raw_prev[0] = rmx
+                s.m_raw_prev[1] = rmy
+                s.m_raw_prev[2] = rmz
+                s.m_held_e[0] = ix
+                s.m_held_e[1] = iy
+                s.m_held_e[2] = iz
+                s.m_held_ok = 1.0
             wx, wy, wz = _rotate(s.delta, ix, iy, iz)
             # magnetic-disturbance detection on the world-frame field (norm, dip): the gain to use now
             km = (

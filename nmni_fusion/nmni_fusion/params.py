@@ -293,9 +293,10 @@ class ImprovedParams(ParamSpec):
     )
     acc_held_strapdown: bool = param(
         True,
-        "improved: a repeated (held) accelerometer sample keeps the strapdown-frame "
-        "value it had when it was new (a held sample was measured at that earlier "
-        "attitude); False = rotate it again with the current strapdown attitude",
+        "improved: a repeated (held) accelerometer or magnetometer sample keeps "
+        "the strapdown-frame value it had when it was new (a held sample was "
+        "measured at that earlier attitude); False = rotate it again with the "
+        "current strapdown attitude",
     )
     motion_bias_tau_init: float = param(
         3.0,

@@ -56,6 +56,9 @@ FILTER_FIELDS = [
     ("a_held_e", 142, 3),
     ("a_held_ok", 145, 1),
     ("acc_tau", 146, 1),
+    ("m_raw_prev", 147, 3),
+    ("m_held_e", 150, 3),
+    ("m_held_ok", 153, 1),
 ]
 NMNI_FIELDS = [
     ("count", 0, 1),
