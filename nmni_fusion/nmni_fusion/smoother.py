@@ -203,7 +203,7 @@ def _new_rows(a: np.ndarray) -> np.ndarray:
 
 
 def reverse_held(a: np.ndarray) -> np.ndarray:
-    """The accelerometer rows of the time-reversed recording as a reversed *held* stream.  A held run (one
+    """The accelerometer (or magnetometer) rows of the time-reversed recording as a reversed *held* stream.  A held run (one
     sample repeated until the next arrives) was measured at its first row; read backwards, row ``k`` is given the
     next measurement at or after it (the first row of the next run), so that each value appears new in the
     reversed stream at the instant it was measured, as the forward stream's do.  Rows of the last run keep their
@@ -429,7 +429,7 @@ def smooth_full(
     qm = None
     if m is not None:
         qm = estimate_full(g2, a, m, rate, config=cfg)["q"]
-        qmb = np.ascontiguousarray(estimate_full(reverse_gyr(g2), a_b, m[::-1].copy(), rate, config=cfg)["q"][::-1])
+        qmb = np.ascontiguousarray(estimate_full(reverse_gyr(g2), a_b, reverse_held(m), rate, config=cfg)["q"][::-1])
         qs = _magnetic_heading(qs, qm, qmb, up, sp, 1.0 / float(rate))
         q = _magnetic_heading(q, qm, qmb, up, sp, 1.0 / float(rate))
     return {
