@@ -244,6 +244,19 @@ def test_results_file_covers_every_condition_and_variant():
         assert s["vqf_version"] == version("vqf")
 
 
+def test_results_file_improved_variants_within_the_goals_on_every_condition():
+    """The full run: each improved variant, on every condition, has its 6D inclination, 6D total and 9D total RMSE
+    within 1.1 × VQF's (R.GOAL) and its 6D inclination and 9D total no worse than the same filter without the
+    improvements (R.IMPROVED: nmni_madgwick, nmni_mahony)."""
+    r = _results()["figures"]["results"]
+    for v, plain in R.IMPROVED.items():
+        for c in R.CONDITIONS:
+            for f in R.FIGURES:
+                assert r[c][v][f] <= R.GOAL * r[c]["vqf"][f], (v, c, f, r[c][v][f], r[c]["vqf"][f])
+            for f in ("6d_incl", "9d_total"):
+                assert r[c][v][f] <= r[c][plain][f], (v, c, f, r[c][v][f], plain, r[c][plain][f])
+
+
 def test_results_file_frame_invariant_filters_same_error_in_every_mounting():
     """In the full run, the frame-invariant filters' figures change by at most 0.05° over the 24 mountings of any
     BROAD trial; Madgwick (2010)'s closed-form gradient's do change (the docs say so)."""

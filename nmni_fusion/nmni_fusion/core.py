@@ -253,8 +253,9 @@ class OrientationFilter:
 
     @property
     def heading_tau(self) -> float | None:
-        """The 9D heading-correction time constant in effect now (s): ``mag_tau_clean`` while the field has stayed
-        clean for ``mag_clean_time``, else ``mag_tau``; None unless the improved variant corrects the heading."""
+        """The 9D heading-correction time constant in effect now (s): ``mag_tau_uncal`` until a bias has been adopted
+        at a rest (NMNI), else ``mag_tau_clean`` while the field has stayed clean for ``mag_clean_time``, else
+        ``mag_tau`` (the shortest that applies); None unless the improved variant corrects the heading."""
         p = self.config.record
         if not (p.improved and p.mag_k > 0.0):
             return None
@@ -262,6 +263,9 @@ class OrientationFilter:
         kc = float(p.mag_k_clean)
         if kc > k and float(K.state_views(self.st).mag_hold) <= 0.0:
             k = kc
+        ku = float(p.mag_k_uncal)
+        if ku > k and p.nmni and float(K.nmni_views(self.nm).calibrated) < 0.5:
+            k = ku
         return 1.0 / k
 
     @property

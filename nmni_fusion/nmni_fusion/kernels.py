@@ -57,7 +57,8 @@ ALGO_CODES = {"madgwick": A_MADGWICK, "mahony": A_MAHONY, "complementary": A_COM
 #:
 #: * ``nmni``, ``improved``: NMNI gating on, the improved variant (resolved by ``core.FilterConfig``);
 #: * ``n_bias``, ``window``: N and n (= W) as sample counts, resolved from the durations and the rate;
-#: * ``mag_k``, ``mag_k_clean``: the heading gains 1/mag_tau and 1/mag_tau_clean (0 = off);
+#: * ``mag_k``, ``mag_k_clean``, ``mag_k_uncal``: the heading gains 1/mag_tau, 1/mag_tau_clean and 1/mag_tau_uncal
+#:   (0 = off);
 #: * ``mag_hard_iron_confirm_cos``: cos(mag_hard_iron_confirm_tilt).
 PARAMS = SpecRecord(
     FILTER_SPECS,
@@ -67,6 +68,7 @@ PARAMS = SpecRecord(
     derived={
         "mag_k": (np.float64, lambda v: 1.0 / v.mag_tau if v.mag_tau > 0 else 0.0),
         "mag_k_clean": (np.float64, lambda v: 1.0 / v.mag_tau_clean if v.mag_tau_clean > 0.0 else 0.0),
+        "mag_k_uncal": (np.float64, lambda v: 1.0 / v.mag_tau_uncal if v.mag_tau_uncal > 0.0 else 0.0),
         "mag_hard_iron_confirm_cos": (np.float64, lambda v: math.cos(math.radians(v.mag_hard_iron_confirm_tilt))),
     },
 )
@@ -143,7 +145,8 @@ S_TAU = S_AHV + 1  # improved: the acc low-pass time constant in use (s; 0 = non
 S_MHR = S_TAU + 1  # improved 9D: 3 the last raw (normalised) magnetometer sample (a repeat of it is held)
 S_MHE = S_MHR + 3  # improved 9D: 3 that sample in the strapdown frame I, rotated when it was new
 S_MHV = S_MHE + 3  # improved 9D: 1 once S_MHR / S_MHE hold a sample
-STATE_SIZE = S_MHV + 1
+S_RAV = S_MHV + 1  # improved: 1 while the specific-force average restarted at a first-rest adoption runs
+STATE_SIZE = S_RAV + 1
 KF_SIZE = 6  # one Kalman axis [θ, b, P00, P01, P10, P11]
 
 
@@ -188,6 +191,7 @@ FILTER_STATE = slot_record(
         ("m_raw_prev", S_MHR, (3,)),  # improved 9D: the last raw (normalised) magnetometer sample
         ("m_held_e", S_MHE, (3,)),  # improved 9D: that sample in frame I, rotated when it was new
         ("m_held_ok", S_MHV, ()),  # improved 9D: 1 once the two above hold a sample
+        ("reavg", S_RAV, ()),  # improved: 1 while the average restarted at a first-rest adoption runs
     ],
     STATE_SIZE,
 )
@@ -754,6 +758,7 @@ def _init(s, ax, ay, az, mx, my, mz, use_mag, acc_norm):
     s.a_held_ok = 0.0
     s.acc_tau = 0.0
     s.m_held_ok = 0.0
+    s.reavg = 0.0
     s.init = 1.0
 
 
@@ -1354,6 +1359,46 @@ def _lowpass_rotation(s, p, averaging, k, dt):
 
 
 @njit(cache=True, inline="always")
+def _motion_bias_feed(s, p, d0, d1, d2, d3, tilt, dt):
+    """In-motion bias estimation from one correction of δ (old value ``d0..d3``, new value ``s.delta``): the
+    correction rate ω_δ is what a residual gyro bias b would cause (ω_δ = −R(q_g) b), so b ← b − R(q_g)ᵀ ω_δ Δt/τ_b.
+    ``tilt``: the accelerometer's correction (it maps through the low-passed rotation while the estimate is being
+    learnt, and advances the gain schedule's time); else the magnetometer's heading correction (9D,
+    ``p.mag_motion_bias``), through the current strapdown rotation."""
+    # r = δ_old* ⊗ δ_new: the correction rotation of δ in frame I; ω_δ ≈ 2 r_vec / Δt
+    e0, e1, e2, e3 = s.delta[0], s.delta[1], s.delta[2], s.delta[3]
+    r1 = d0 * e1 - d1 * e0 - d2 * e3 + d3 * e2
+    r2 = d0 * e2 + d1 * e3 - d2 * e0 - d3 * e1
+    r3 = d0 * e3 - d1 * e2 + d2 * e1 - d3 * e0
+    # residual bias in the sensor frame b = −R(q_g)ᵀ ω_δ; integrate with gain 1/τ
+    if tilt and p.motion_bias_lp_rotation != 0 and s.mb_t < p.motion_bias_tau:
+        # while the estimate is still being learnt (its gain schedule; a bias from a rest ends it):
+        # through the rotation the low-passed specific force saw, b = −R_lpᵀ ω_δ
+        rl = s.r_lp
+        bx = rl[0] * r1 + rl[3] * r2 + rl[6] * r3
+        by = rl[1] * r1 + rl[4] * r2 + rl[7] * r3
+        bz = rl[2] * r1 + rl[5] * r2 + rl[8] * r3
+    else:
+        bx, by, bz = _rot(s.q_g[0], -s.q_g[1], -s.q_g[2], -s.q_g[3], r1, r2, r3)
+    # gain schedule: the time constant starts at motion_bias_tau_init and grows with the estimation
+    # time up to motion_bias_tau (a running mean at first: a large bias is found in seconds, a good
+    # one is then kept steady)
+    tau_b = p.motion_bias_tau
+    if p.motion_bias_tau_init > 0.0:
+        tau_b = min(tau_b, p.motion_bias_tau_init + s.mb_t)
+        if tilt:
+            s.mb_t += dt
+    c = -2.0 / tau_b
+    bmax = p.motion_bias_max_rad
+    for j in range(3):
+        bj = bx if j == 0 else (by if j == 1 else bz)
+        v = s.b_motion[j] + c * bj
+        if bmax > 0.0:
+            v = min(max(v, -bmax), bmax)
+        s.b_motion[j] = v
+
+
+@njit(cache=True, inline="always")
 def _improved(s, n, p, still, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc, use_mag, dt):
     """Improved structure: q = δ ⊗ q_g.  q_g integrates the (NMNI-gated) gyro only; the raw specific force
     is rotated into the strapdown frame I by q_g and low-passed there (time constant ``p.acc_lowpass_tau``, first order or
@@ -1364,6 +1409,14 @@ def _improved(s, n, p, still, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc,
     vertical at rate kmag·ψ, ψ = heading error of the horizontal field), so magnetic disturbances never
     tilt the estimate."""
     thesis_start = p.nmni_startup == STARTUP_THESIS
+    if n.adopt > 0.5 and not thesis_start:
+        if p.adopt_reaverage != 0 and p.acc_init_average != 0:
+            # the specific force averaged so far was rotated by the strapdown while it drifted with the bias
+            # error: the start-up average restarts at the rest (the tilt only; the magnetometer's start-up is
+            # not repeated)
+            s.acc_init_t = 0.0
+            s.acc_init_n = 0.0
+            s.reavg = 1.0
     if (n.adopt > 0.5 and not thesis_start) or (thesis_start and n.count < p.n_bias + p.window):
         # a start-up bias was just adopted at rest (it contains whatever the in-motion estimate had learnt), or the
         # thesis start-up is (re)calibrating: no in-motion correction on top of it
@@ -1425,6 +1478,9 @@ def _improved(s, n, p, still, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc,
             s.a_held_e[2] = ez
             s.a_held_ok = 1.0
         averaging = p.acc_init_average != 0 and s.acc_init_t < tau
+        if not averaging:
+            s.reavg = 0.0
+        mag_start = averaging and s.reavg < 0.5  # the start-up average, not one restarted at a rest
         if averaging:
             # start-up (VQF's filter initialisation): the first τ seconds of the strapdown-frame specific force are
             # averaged (running mean) and the tilt is aligned with that average fully at every sample, so a start
@@ -1498,40 +1554,7 @@ def _improved(s, n, p, still, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc,
                 and dt > 0.0
                 and (not thesis_start or n.count >= p.n_bias + p.window)
             ):
-                # r = δ_old* ⊗ δ_new: the correction rotation of δ in frame I; ω_δ ≈ 2 r_vec / Δt
-                e0, e1, e2, e3 = s.delta[0], s.delta[1], s.delta[2], s.delta[3]
-                r1 = d0 * e1 - d1 * e0 - d2 * e3 + d3 * e2
-                r2 = d0 * e2 + d1 * e3 - d2 * e0 - d3 * e1
-                r3 = d0 * e3 - d1 * e2 + d2 * e1 - d3 * e0
-                # residual bias in the sensor frame b = −R(q_g)ᵀ ω_δ; integrate with gain 1/τ
-                if p.motion_bias_lp_rotation != 0 and s.mb_t < p.motion_bias_tau:
-                    # while the estimate is still being learnt (its gain schedule; a bias from a rest ends it):
-                    # through the rotation the low-passed specific force saw, b = −R_lpᵀ ω_δ
-                    rl = s.r_lp
-                    bx = rl[0] * r1 + rl[3] * r2 + rl[6] * r3
-                    by = rl[1] * r1 + rl[4] * r2 + rl[7] * r3
-                    bz = rl[2] * r1 + rl[5] * r2 + rl[8] * r3
-                else:
-                    w = s.q_g[0]
-                    x = -s.q_g[1]
-                    y = -s.q_g[2]
-                    z = -s.q_g[3]
-                    bx, by, bz = _rot(w, x, y, z, r1, r2, r3)
-                # gain schedule: the time constant starts at motion_bias_tau_init and grows with the estimation
-                # time up to motion_bias_tau (a running mean at first: a large bias is found in seconds, a good
-                # one is then kept steady)
-                tau_b = p.motion_bias_tau
-                if p.motion_bias_tau_init > 0.0:
-                    tau_b = min(tau_b, p.motion_bias_tau_init + s.mb_t)
-                    s.mb_t += dt
-                c = -2.0 / tau_b
-                bmax = p.motion_bias_max_rad
-                for j in range(3):
-                    bj = bx if j == 0 else (by if j == 1 else bz)
-                    v = s.b_motion[j] + c * bj
-                    if bmax > 0.0:
-                        v = min(max(v, -bmax), bmax)
-                    s.b_motion[j] = v
+                _motion_bias_feed(s, p, d0, d1, d2, d3, True, dt)
         if use_mag and kmag > 0.0:
             gn = math.sqrt(gx * gx + gy * gy + gz * gz)
             rmx, rmy, rmz = mx, my, mz  # the sample as it came (before a hard-iron correction)
@@ -1546,7 +1569,7 @@ def _improved(s, n, p, still, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc,
                 # the tracker's reference is the detector's, once confirmed (hardiron.set_reference)
                 HIK.set_reference(s.hi, md.ref_norm, -math.sin(md.ref_dip))
                 hi_wait = False
-            if p.mag_hard_iron != 0 and not averaging and not hi_wait:
+            if p.mag_hard_iron != 0 and not mag_start and not hi_wait:
                 # hard-iron tracking on the raw field, with the world vertical in the sensor frame from the tilt
                 # (v = R(q_g)ᵀ R(δ)ᵀ z, after this sample's tilt correction; the magnetometer never tilts δ)
                 vx, vy, vz = _rot(s.delta[0], -s.delta[1], -s.delta[2], -s.delta[3], 0.0, 0.0, 1.0)
@@ -1585,7 +1608,7 @@ def _improved(s, n, p, still, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc,
             # magnetic-disturbance detection on the world-frame field (norm, dip): the gain to use now
             km = (
                 kmag
-                if averaging
+                if mag_start
                 else MDK.mag_gate(s.md, p, gn, s.m_norm, -math.asin(min(max(wz, -1.0), 1.0)), kmag, dt)
             )
             if flag == HIK.REJECT:
@@ -1612,16 +1635,23 @@ def _improved(s, n, p, still, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc,
                     s.mag_hold = max(s.mag_hold - dt, 0.0)
                 elif km == kmag and kc > kmag:
                     km = kc  # (the clean-field time constant only ever shortens mag_tau)
+            ku = p.mag_k_uncal
+            if ku > km and km >= kmag and p.nmni != 0 and n.calibrated < 0.5:
+                # no bias from a rest yet (a start in motion): the heading drifts with the unknown bias, the
+                # field is followed faster until the first rest (never while the field is held off as disturbed)
+                km = ku
             if wx * wx + wy * wy > 0.0 and km > 0.0:
                 psi = math.atan2(wx, wy)  # angle of the horizontal field east of north
                 kk = min(km * dt, 1.0)
                 ki = s.mag_init_k
+                averaged = False
                 if ki > 0.0 and p.mag_init_average != 0:
                     # the first headings are averaged (gain 1, 1/2, 1/3 ... until it falls below the regular
                     # gain), not taken from one noisy sample and then converged at 1/mag_tau (VQF's kMagInit)
                     if ki > kk:
                         kk = ki
                         s.mag_init_k = ki / (ki + 1.0)
+                        averaged = True
                     else:
                         s.mag_init_k = 0.0
                 a = 0.5 * kk * psi
@@ -1632,6 +1662,21 @@ def _improved(s, n, p, still, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc,
                 s.delta[1] = c * d1 - sz * d2
                 s.delta[2] = c * d2 + sz * d1
                 s.delta[3] = c * d3 + sz * d0
+                if (
+                    p.mag_motion_bias_uncal != 0
+                    and p.nmni != 0
+                    and n.calibrated < 0.5
+                    and not averaging
+                    and not averaged
+                    and p.motion_bias_tau > 0.0
+                    and not still
+                    and dt > 0.0
+                    and (not thesis_start or n.count >= p.n_bias + p.window)
+                ):
+                    # no bias from a rest yet: the heading correction's rate is what a residual bias about the
+                    # world vertical causes; it feeds the in-motion estimate as the tilt correction's does (the
+                    # bias component that the accelerometer cannot see while that axis stays vertical)
+                    _motion_bias_feed(s, p, d0, d1, d2, d3, False, dt)
     # q = δ ⊗ q_g
     q = s.q
     a0, a1, a2, a3 = s.delta[0], s.delta[1], s.delta[2], s.delta[3]

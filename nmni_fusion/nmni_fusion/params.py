@@ -195,6 +195,16 @@ class ImprovedParams(ParamSpec):
         min=0.0,
         max=1e4,
     )
+    mag_tau_uncal: float = param(
+        5.0,
+        "improved 9D (with NMNI): heading-correction time constant until a gyro "
+        "bias has been adopted at a first rest (a start in motion: the heading "
+        "drifts with the unknown bias); never longer than the one otherwise in "
+        "use and never while the field is held off as disturbed (0 = off)",
+        unit="s",
+        min=0.0,
+        max=1e4,
+    )
     mag_clean_time: float = param(
         120.0,
         "improved 9D: undisturbed time after a magnetic disturbance or hard-iron "
@@ -308,12 +318,25 @@ class ImprovedParams(ParamSpec):
         min=0.0,
         max=1e6,
     )
+    adopt_reaverage: bool = param(
+        True,
+        "improved (first-rest start-up, with acc_init_average): when a bias is "
+        "adopted at a rest, restart the start-up average of the specific force "
+        "there (the tilt only)",
+    )
     motion_bias_lp_rotation: bool = param(
         True,
         "improved: while the in-motion bias is being learnt (its gain schedule), map "
         "the tilt-correction rate back to the sensor frame through the strapdown "
         "rotation low-passed like the specific force (the rotation the correction "
         "saw, as VQF's motion bias estimate) instead of the current one",
+    )
+    mag_motion_bias_uncal: bool = param(
+        True,
+        "improved 9D (with NMNI): until a gyro bias has been adopted at a first "
+        "rest, the heading correction's rate feeds the in-motion bias estimation "
+        "as the tilt correction's does (the bias about the world vertical, which "
+        "the accelerometer cannot see; needs motion_bias_tau > 0)",
     )
     mag_init_average: bool = param(
         True,

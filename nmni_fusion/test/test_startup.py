@@ -273,3 +273,23 @@ def test_in_motion_bias_is_read_through_the_low_passed_rotation():
             f.update(gyr[i], acc[i], dt=1.0 / RATE)
         err[lp] = math.degrees(np.linalg.norm(sv.b_motion + f.bias - BIAS))
     assert err[True] < 0.6 * math.degrees(np.linalg.norm(BIAS)) and err[True] < 0.8 * err[False], err
+
+
+@pytest.mark.parametrize("variant", ["nmni_madgwick_improved", "nmni_mahony_improved"])
+def test_specific_force_average_restarts_at_the_first_rest(variant):
+    """Improved, a start in motion: the strapdown drifted with the unknown bias (BIAS, ~1.5 deg/s) while the
+    specific force was averaged and low-passed in its frame.  At the first rest the bias is adopted and the
+    start-up average restarts there (adopt_reaverage): the inclination over the rest is at the accelerometer's
+    noise level at once, against the low-pass' slow settling of the tilt it carried without the restart."""
+    t, gyr, acc, q_true = _scene(_tilt_then_rest, 12.0, seed=4)
+    from nmni_fusion.batch import VARIANTS as NAMED
+
+    kw = {n: k for n, k, _, _ in NAMED}[variant]  # the named variants (β = 0.02; Kp = 3)
+    on = estimate_full(gyr, acc, None, rate=RATE, **kw)
+    off = estimate_full(gyr, acc, None, rate=RATE, **kw, adopt_reaverage=False)
+    assert on["bias_calibrated"] and off["bias_calibrated"]
+    rest = t >= 5.0  # the bias is adopted one window (1 s) after the motion ends (3 s); the rest after it
+    e_on = float(np.sqrt(np.mean(_incl_deg(on["q"][rest], q_true[rest]) ** 2)))
+    e_off = float(np.sqrt(np.mean(_incl_deg(off["q"][rest], q_true[rest]) ** 2)))
+    assert e_on < 0.1, e_on
+    assert e_on < 0.5 * e_off, (e_on, e_off)

@@ -59,6 +59,7 @@ FILTER_FIELDS = [
     ("m_raw_prev", 147, 3),
     ("m_held_e", 150, 3),
     ("m_held_ok", 153, 1),
+    ("reavg", 154, 1),
 ]
 NMNI_FIELDS = [
     ("count", 0, 1),
