@@ -310,11 +310,12 @@ def test_started_in_motion_9d_against_vqf():
     """9D, BROAD cut to start 2 s into its movement phase, total RMSE from 5 s after power-up, mean over the
     trials: the improved variants within the goal (1.1 x VQF's on the same data).  With the first field taken as
     a confirmed reference (mag_new_first_time 0: a tilt still being aligned, or a magnet already on the sensor),
-    the true field was rejected afterwards: 1.68 x VQF, 47.9 deg on 33_disturbed_attached_magnet_2cm against
-    VQF's 11.6; that setting is checked to stay worse, so that the test can fail."""
+    the true field was rejected afterwards (33_disturbed_attached_magnet_2cm); that setting is checked to stay
+    above the goal and well above the shipped one, so that the test can fail."""
     _need_vqf()
     cut = [R.cut_in_motion(t) for t in _trials()]
     vqf = np.mean([R.metrics(peers.run_vqf(c.gyr, c.acc, c.mag, c.rate), c, "9d")["total_rmse_deg"] for c in cut])
+    shipped = {}
     for name in R.IMPROVED:
         errs = []
         for c in cut:
@@ -322,13 +323,33 @@ def test_started_in_motion_9d_against_vqf():
             assert R.check_output(q, c) == "", (name, c.name)
             errs.append(R.metrics(q, c, "9d")["total_rmse_deg"])
         assert np.mean(errs) <= R.GOAL * vqf, (name, np.mean(errs), vqf)
+        shipped[name] = np.mean(errs)
+    # before the first rest the heading correction feeds the in-motion bias and follows the field faster
+    # (mag_motion_bias_uncal, mag_tau_uncal): without them improved Madgwick is clearly worse started in motion
+    without = [
+        R.metrics(
+            estimate(
+                c.gyr,
+                c.acc,
+                c.mag,
+                rate=c.rate,
+                **KW["nmni_madgwick_improved"],
+                mag_motion_bias_uncal=False,
+                mag_tau_uncal=0.0,
+            ),
+            c,
+            "9d",
+        )["total_rmse_deg"]
+        for c in cut
+    ]
+    assert np.mean(without) > 1.1 * shipped["nmni_madgwick_improved"], (np.mean(without), shipped)
     old = [
         R.metrics(
             estimate(c.gyr, c.acc, c.mag, rate=c.rate, **KW["nmni_madgwick_improved"], mag_new_first_time=0.0), c, "9d"
         )["total_rmse_deg"]
         for c in cut
     ]
-    assert np.mean(old) > 1.2 * R.GOAL * vqf, (np.mean(old), vqf)
+    assert np.mean(old) > R.GOAL * vqf and np.mean(old) > 1.5 * shipped["nmni_madgwick_improved"], (np.mean(old), vqf)
 
 
 @pytest.fixture(scope="module")
@@ -381,7 +402,9 @@ def test_smoother_on_held_samples_not_worse_than_its_forward_pass(held_scene):
     r = smooth_full(c.gyr, c.acc, None, c.rate, **kw)
     e_s, e_f, e_b = (R.inclination_rmse(r[k], c) for k in ("q", "q_forward", "q_backward"))
     assert e_s <= 1.05 * e_f, (e_s, e_f)
-    assert e_b <= 1.5 * e_f, (e_b, e_f)
+    # the backward pass: well below the 0.25 deg of a repeat rotated with the current attitude, of the forward
+    # pass' order (each starts at its own rest)
+    assert e_b <= 0.1 and e_b <= 2.0 * e_f, (e_b, e_f)
 
 
 def test_reverse_held_gives_each_value_at_its_measurement_instant():

@@ -96,7 +96,7 @@
     # improved 9D: heading-correction time constant while the field has been undisturbed for mag_clean_time (no magnetic disturbance and no hard-iron activity); mag_tau applies otherwise; never longer than mag_tau (0 = off: always mag_tau) [s]; [0, 10000]
     mag_tau_clean: 9.0
     # improved 9D (with NMNI): heading-correction time constant until a gyro bias has been adopted at a first rest (a start in motion: the heading drifts with the unknown bias); never longer than the one otherwise in use and never while the field is held off as disturbed (0 = off) [s]; [0, 10000]
-    mag_tau_uncal: 5.0
+    mag_tau_uncal: 4.0
     # improved 9D: undisturbed time after a magnetic disturbance or hard-iron activity before mag_tau_clean applies again [s]; [0, 1e+06]
     mag_clean_time: 120.0
     # improved 9D: fraction of the disturbance bands (mag_norm_th, mag_dip_th) within which the detector's low-passed field norm and dip must stay to count as clean for mag_tau_clean (needs mag_dist_rejection; without it only hard-iron activity ends a clean field) [1]; [0, 10]
@@ -133,7 +133,7 @@
     adopt_reaverage: true
     # improved: while the in-motion bias is being learnt (its gain schedule), map the tilt-correction rate back to the sensor frame through the strapdown rotation low-passed like the specific force (the rotation the correction saw, as VQF's motion bias estimate) instead of the current one; any
     motion_bias_lp_rotation: true
-    # improved 9D (with NMNI): until a gyro bias has been adopted at a first rest, the heading correction's rate feeds the in-motion bias estimation as the tilt correction's does (the bias about the world vertical, which the accelerometer cannot see; needs motion_bias_tau > 0); any
+    # improved 9D (with NMNI): until a gyro bias has been adopted at a first rest, the heading correction's rate feeds the in-motion bias estimation as the tilt correction's does (the bias about the world vertical, which the accelerometer cannot see; needs motion_bias_tau > 0; only from a field the disturbance detector has confirmed and finds undisturbed); any
     mag_motion_bias_uncal: true
     # improved 9D: average the first magnetometer headings (correction gain 1, 1/2, 1/3 ... until it falls below the regular gain, as VQF's kMagInit) instead of taking the first sample's heading; any
     mag_init_average: true

@@ -1358,7 +1358,7 @@ def _lowpass_rotation(s, p, averaging, k, dt):
             s.r_lp[j] += k * (r[j] - s.r_lp[j])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _motion_bias_feed(s, p, d0, d1, d2, d3, tilt, dt):
     """In-motion bias estimation from one correction of δ (old value ``d0..d3``, new value ``s.delta``): the
     correction rate ω_δ is what a residual gyro bias b would cause (ω_δ = −R(q_g) b), so b ← b − R(q_g)ᵀ ω_δ Δt/τ_b.
@@ -1668,6 +1668,9 @@ def _improved(s, n, p, still, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc,
                     and n.calibrated < 0.5
                     and not averaging
                     and not averaged
+                    and km >= kmag
+                    and flag != HIK.REJECT_TIMEOUT
+                    and (p.mag_dist_rejection == 0 or (md.confirmed > 0.5 and md.dist < 0.5))
                     and p.motion_bias_tau > 0.0
                     and not still
                     and dt > 0.0
@@ -1675,7 +1678,9 @@ def _improved(s, n, p, still, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc,
                 ):
                     # no bias from a rest yet: the heading correction's rate is what a residual bias about the
                     # world vertical causes; it feeds the in-motion estimate as the tilt correction's does (the
-                    # bias component that the accelerometer cannot see while that axis stays vertical)
+                    # bias component that the accelerometer cannot see while that axis stays vertical) - only
+                    # from a field the detector has confirmed and finds undisturbed, at the regular gain (a
+                    # magnet on the sensor at power-up would otherwise be learnt as a bias)
                     _motion_bias_feed(s, p, d0, d1, d2, d3, False, dt)
     # q = δ ⊗ q_g
     q = s.q

@@ -196,7 +196,7 @@ class ImprovedParams(ParamSpec):
         max=1e4,
     )
     mag_tau_uncal: float = param(
-        5.0,
+        4.0,
         "improved 9D (with NMNI): heading-correction time constant until a gyro "
         "bias has been adopted at a first rest (a start in motion: the heading "
         "drifts with the unknown bias); never longer than the one otherwise in "
@@ -336,7 +336,8 @@ class ImprovedParams(ParamSpec):
         "improved 9D (with NMNI): until a gyro bias has been adopted at a first "
         "rest, the heading correction's rate feeds the in-motion bias estimation "
         "as the tilt correction's does (the bias about the world vertical, which "
-        "the accelerometer cannot see; needs motion_bias_tau > 0)",
+        "the accelerometer cannot see; needs motion_bias_tau > 0; only from a "
+        "field the disturbance detector has confirmed and finds undisturbed)",
     )
     mag_init_average: bool = param(
         True,

@@ -134,7 +134,7 @@ class SmootherParams(ParamSpec):
         max=1e4,
     )
     heading_agree: float = param(
-        0.75,
+        0.9,
         "offline smoother, 9D: heading difference of the forward and backward 9D runs "
         "below which both are averaged (step 7)",
         unit="deg",
@@ -142,7 +142,7 @@ class SmootherParams(ParamSpec):
         max=180.0,
     )
     heading_disagree: float = param(
-        2.5,
+        2.75,
         "offline smoother, 9D: heading difference of the forward and backward 9D runs "
         "above which only the causal (forward) one is used (step 7; > heading_agree)",
         unit="deg",

@@ -1,6 +1,7 @@
 """The improved 9D variant before its first rest (a start in motion, no bias adopted yet): the heading correction's
-rate feeds the in-motion bias estimate (``mag_motion_bias_uncal``) and the field is followed at 1/mag_tau_uncal;
-once a bias has been adopted at a rest both stop.
+rate feeds the in-motion bias estimate (``mag_motion_bias_uncal``, only from a field the disturbance detector has
+confirmed and finds undisturbed) and the field is followed at 1/mag_tau_uncal; once a bias has been adopted at a
+rest both stop.
 
 A sensor turning about the vertical never shows its z bias to the accelerometer: a first-order heading loop
 driven by a constant yaw-rate error b settles at a lag of b·τ, and only the magnetometer can tell the bias."""
@@ -80,11 +81,11 @@ def test_heading_feed_estimate_is_the_bias():
 
 def test_uncalibrated_heading_gain_is_faster():
     """Feed off, the tilt correction alone learning little of the z bias: the lag settles near b·mag_tau_uncal
-    (5 s), and at least 1.5 × longer with mag_tau_clean (9 s) instead."""
+    (4 s), and at least 1.5 × longer with mag_tau_clean (9 s) instead."""
     t, gyr, acc, mag, q = turning()
     fast = _late(heading_lag_deg(estimate(gyr, acc, mag, RATE, **KW, mag_motion_bias_uncal=False), q), t)
     slow = _late(heading_lag_deg(estimate(gyr, acc, mag, RATE, **KW, **OFF), q), t)
-    assert 0.7 * math.degrees(B_Z * 5.0) < fast < 1.1 * math.degrees(B_Z * 5.0), fast
+    assert 0.7 * math.degrees(B_Z * 4.0) < fast < 1.1 * math.degrees(B_Z * 4.0), fast
     assert slow > 1.5 * fast, (slow, fast)
 
 
