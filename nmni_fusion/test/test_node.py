@@ -240,7 +240,9 @@ def test_fusion_node_reports_the_hard_iron_tracker():
             node.filter.update(g + rng.normal(0, 1e-3, 3), a, m, 0.01)
             if k == 599:  # a clean field: the clean-field heading time constant (mag_tau_clean)
                 assert abs(node._status()[0][3]["mag_heading_tau_s"] - ImprovedParams().mag_tau_clean) < 1e-9
-            if k == 320:  # 0.2 s after the tilt alignment (3 s): the first field, not yet confirmed
+            if k == 150:  # the tilt still being aligned (the start-up average): no field reference yet
+                assert node._status()[0][3]["mag_reference"] == "none"
+            if k == 250:  # the bias adopted at the rest (2 s) ends that wait: the first field, not yet confirmed
                 assert node._status()[0][3]["mag_reference"] == "provisional"
             if k == 599:  # switched on at rest: confirmed after mag_rest_first_time (1 s)
                 assert node._status()[0][3]["mag_reference"] == "confirmed"
