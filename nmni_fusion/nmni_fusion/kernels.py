@@ -1364,7 +1364,7 @@ def _motion_bias_feed(s, p, d0, d1, d2, d3, tilt, dt):
     correction rate ω_δ is what a residual gyro bias b would cause (ω_δ = −R(q_g) b), so b ← b − R(q_g)ᵀ ω_δ Δt/τ_b.
     ``tilt``: the accelerometer's correction (it maps through the low-passed rotation while the estimate is being
     learnt, and advances the gain schedule's time); else the magnetometer's heading correction (9D,
-    ``p.mag_motion_bias``), through the current strapdown rotation."""
+    ``p.mag_motion_bias_uncal``), through the current strapdown rotation."""
     # r = δ_old* ⊗ δ_new: the correction rotation of δ in frame I; ω_δ ≈ 2 r_vec / Δt
     e0, e1, e2, e3 = s.delta[0], s.delta[1], s.delta[2], s.delta[3]
     r1 = d0 * e1 - d1 * e0 - d2 * e3 + d3 * e2
