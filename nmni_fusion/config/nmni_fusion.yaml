@@ -131,6 +131,8 @@
     motion_bias_tau_init: 3.0
     # improved (first-rest start-up, with acc_init_average): when a bias is adopted at a rest, restart the start-up average of the specific force there (the tilt only); any
     adopt_reaverage: true
+    # improved Madgwick: a correction step longer than the remaining tilt error aligns the tilt exactly instead (Madgwick's normalised gradient step turns by 2·β·Δt whatever the error, so at rest it overshoots and chatters by that step: 0.09° per sample at 25 Hz with β = 0.02, 1.8° with β = 0.4); any
+    madgwick_step_limit: true
     # improved: while the in-motion bias is being learnt (its gain schedule), map the tilt-correction rate back to the sensor frame through the strapdown rotation low-passed like the specific force (the rotation the correction saw, as VQF's motion bias estimate) instead of the current one; any
     motion_bias_lp_rotation: true
     # improved 9D (with NMNI): until a gyro bias has been adopted at a first rest, the heading correction's rate feeds the in-motion bias estimation as the tilt correction's does (the bias about the world vertical, which the accelerometer cannot see; needs motion_bias_tau > 0; only from a field the disturbance detector has confirmed and finds undisturbed); any

@@ -1398,6 +1398,26 @@ def _motion_bias_feed(s, p, d0, d1, d2, d3, tilt, dt):
         s.b_motion[j] = v
 
 
+@njit(cache=True)
+def _strapdown_sample(q_g, keep_held, ok, prev, held_e, rx, ry, rz, vx, vy, vz):
+    """The strapdown-frame value (frame I) of one accelerometer or magnetometer sample, and the new value of its
+    "a sample is stored" flag.  ``rx, ry, rz``: the sample as it came, compared with the stored ``prev``; ``vx, vy,
+    vz``: the vector to rotate by ``q_g`` (the same sample, or its hard-iron corrected field).  With
+    ``keep_held``, a repeat of the stored sample (a sensor read faster than it updates) was measured at the
+    attitude it arrived at: it keeps the strapdown-frame value it had then (``held_e``); rotating it with the
+    current ``q_g`` would tilt it by the rotation since then.  A new sample is rotated and stored."""
+    if keep_held and ok > 0.5 and rx == prev[0] and ry == prev[1] and rz == prev[2]:
+        return held_e[0], held_e[1], held_e[2], ok
+    ex, ey, ez = _rotate(q_g, vx, vy, vz)
+    prev[0] = rx
+    prev[1] = ry
+    prev[2] = rz
+    held_e[0] = ex
+    held_e[1] = ey
+    held_e[2] = ez
+    return ex, ey, ez, 1.0
+
+
 @njit(cache=True, inline="always")
 def _improved(s, n, p, still, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc, use_mag, dt):
     """Improved structure: q = δ ⊗ q_g.  q_g integrates the (NMNI-gated) gyro only; the raw specific force
@@ -1438,8 +1458,9 @@ def _improved(s, n, p, still, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc,
     )
     for j in range(3):
         n.prior[j] = n.bias[j] + s.b_motion[j]
+    uncal = p.nmni != 0 and n.calibrated < 0.5  # NMNI has no bias from a rest yet (a start in motion)
     tau = p.acc_lowpass_tau
-    if 0.0 < p.acc_lowpass_tau_uncal < tau and p.nmni != 0 and n.calibrated < 0.5:
+    if 0.0 < p.acc_lowpass_tau_uncal < tau and uncal:
         # no bias from a rest yet (a start in motion): the strapdown frame drifts with the unknown bias, the
         # specific force is trusted more until the first rest
         tau = p.acc_lowpass_tau_uncal
@@ -1458,25 +1479,9 @@ def _improved(s, n, p, still, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc,
         gz -= s.b_motion[2]
     _integrate(s.q_g, gx, gy, gz, dt)
     if use_acc:
-        if (
-            p.acc_held_strapdown != 0
-            and s.a_held_ok > 0.5
-            and ax == s.a_raw_prev[0]
-            and ay == s.a_raw_prev[1]
-            and az == s.a_raw_prev[2]
-        ):
-            # a held (repeated) sample was measured at the attitude it arrived at: keep its strapdown-frame value
-            # (rotating it with the current q_g would tilt it by the rotation since then)
-            ex, ey, ez = s.a_held_e[0], s.a_held_e[1], s.a_held_e[2]
-        else:
-            ex, ey, ez = _rotate(s.q_g, ax, ay, az)
-            s.a_raw_prev[0] = ax
-            s.a_raw_prev[1] = ay
-            s.a_raw_prev[2] = az
-            s.a_held_e[0] = ex
-            s.a_held_e[1] = ey
-            s.a_held_e[2] = ez
-            s.a_held_ok = 1.0
+        ex, ey, ez, s.a_held_ok = _strapdown_sample(
+            s.q_g, p.acc_held_strapdown != 0, s.a_held_ok, s.a_raw_prev, s.a_held_e, ax, ay, az, ax, ay, az
+        )
         averaging = p.acc_init_average != 0 and s.acc_init_t < tau
         if not averaging:
             s.reavg = 0.0
@@ -1513,7 +1518,18 @@ def _improved(s, n, p, still, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc,
         elif nl > 0.0:
             nl = 1.0 / math.sqrt(nl)
             d0, d1, d2, d3 = s.delta[0], s.delta[1], s.delta[2], s.delta[3]
-            if algo == A_MADGWICK:
+            exact = False
+            if algo == A_MADGWICK and p.madgwick_step_limit != 0:
+                # Madgwick's normalised gradient step turns δ by 2·atan(β·Δt) whatever the tilt error: when that
+                # is longer than the error, the tilt is aligned exactly instead (no overshoot, no chatter at rest)
+                wx, wy, wz = _rotate(s.delta, lx * nl, ly * nl, lz * nl)
+                tx, ty = _tilt_error_w(wx, wy, wz)
+                if tx * tx + ty * ty <= (2.0 * math.atan(p.beta * dt)) ** 2:
+                    _rotate_world(s.delta, tx, ty, 0.0)
+                    exact = True
+            if exact:
+                pass  # aligned above
+            elif algo == A_MADGWICK:
                 _madgwick(
                     s.delta,
                     0.0,
@@ -1586,24 +1602,10 @@ def _improved(s, n, p, still, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc,
                     else:
                         flag = HIK.REJECT
             # field in the world frame through the full estimate: m_E = R(δ) R(q_g) m
-            if (
-                p.acc_held_strapdown != 0
-                and s.m_held_ok > 0.5
-                and rmx == s.m_raw_prev[0]
-                and rmy == s.m_raw_prev[1]
-                and rmz == s.m_raw_prev[2]
-            ):
-                # a held (repeated) sample was measured at the attitude it arrived at (as the accelerometer's)
-                ix, iy, iz = s.m_held_e[0], s.m_held_e[1], s.m_held_e[2]
-            else:
-                ix, iy, iz = _rotate(s.q_g, mx, my, mz)
-                s.m_raw_prev[0] = rmx
-                s.m_raw_prev[1] = rmy
-                s.m_raw_prev[2] = rmz
-                s.m_held_e[0] = ix
-                s.m_held_e[1] = iy
-                s.m_held_e[2] = iz
-                s.m_held_ok = 1.0
+            # (a held sample is recognised on the raw field, before the hard-iron correction)
+            ix, iy, iz, s.m_held_ok = _strapdown_sample(
+                s.q_g, p.acc_held_strapdown != 0, s.m_held_ok, s.m_raw_prev, s.m_held_e, rmx, rmy, rmz, mx, my, mz
+            )
             wx, wy, wz = _rotate(s.delta, ix, iy, iz)
             # magnetic-disturbance detection on the world-frame field (norm, dip): the gain to use now
             km = (
@@ -1636,7 +1638,7 @@ def _improved(s, n, p, still, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc,
                 elif km == kmag and kc > kmag:
                     km = kc  # (the clean-field time constant only ever shortens mag_tau)
             ku = p.mag_k_uncal
-            if ku > km and km >= kmag and p.nmni != 0 and n.calibrated < 0.5:
+            if ku > km and km >= kmag and uncal:
                 # no bias from a rest yet (a start in motion): the heading drifts with the unknown bias, the
                 # field is followed faster until the first rest (never while the field is held off as disturbed)
                 km = ku
@@ -1664,8 +1666,7 @@ def _improved(s, n, p, still, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc,
                 s.delta[3] = c * d3 + sz * d0
                 if (
                     p.mag_motion_bias_uncal != 0
-                    and p.nmni != 0
-                    and n.calibrated < 0.5
+                    and uncal
                     and not averaging
                     and not averaged
                     and km >= kmag
@@ -1674,7 +1675,7 @@ def _improved(s, n, p, still, algo, gx, gy, gz, ax, ay, az, mx, my, mz, use_acc,
                     and p.motion_bias_tau > 0.0
                     and not still
                     and dt > 0.0
-                    and (not thesis_start or n.count >= p.n_bias + p.window)
+                    and not thesis_start  # (the thesis' start-up is calibrated when its windows are full)
                 ):
                     # no bias from a rest yet: the heading correction's rate is what a residual bias about the
                     # world vertical causes; it feeds the in-motion estimate as the tilt correction's does (the

@@ -324,6 +324,13 @@ class ImprovedParams(ParamSpec):
         "adopted at a rest, restart the start-up average of the specific force "
         "there (the tilt only)",
     )
+    madgwick_step_limit: bool = param(
+        True,
+        "improved Madgwick: a correction step longer than the remaining tilt "
+        "error aligns the tilt exactly instead (Madgwick's normalised gradient "
+        "step turns by 2·β·Δt whatever the error, so at rest it overshoots and "
+        "chatters by that step: 0.09° per sample at 25 Hz with β = 0.02, 1.8° with β = 0.4)",
+    )
     motion_bias_lp_rotation: bool = param(
         True,
         "improved: while the in-motion bias is being learnt (its gain schedule), map "

@@ -97,3 +97,36 @@ def test_butterworth_rejects_oscillating_linear_acceleration_better_than_first_o
         )
         err[order] = np.max(_incl_err_deg(qe[3000:], np.tile([1.0, 0, 0, 0], (n - 3000, 1))))
     assert err[2] < 0.5 * err[1], err
+
+
+@pytest.mark.parametrize("rate,beta", [(25.0, 0.02), (25.0, 0.4), (100.0, 0.4)])
+def test_improved_madgwick_does_not_chatter_at_rest(rate, beta):
+    """Madgwick's normalised gradient step turns by 2·atan(β·Δt) whatever the tilt error; towards the improved
+    variant's smooth low-passed direction it would overshoot at rest every sample (madgwick_step_limit off).  With
+    the step limit the tilt holds still at rest and stays on the true vertical."""
+    rng = np.random.default_rng(3)
+    n = int(40 * rate)
+    g = np.array([0.3, -0.2, 0.93])
+    g = G * g / np.linalg.norm(g)
+    acc = g + rng.normal(0, 0.02, (n, 3))
+    gyr = rng.normal(0, 0.002, (n, 3)) + np.array([0.004, -0.003, 0.002])
+    truth_tilt = math.degrees(math.acos(g[2] / G))
+    step_deg = math.degrees(2.0 * math.atan(beta / rate))
+
+    def vertical(**kw):
+        """The world vertical in the sensor frame over the last 15 s (at rest)."""
+        q = estimate(gyr, acc, None, rate=rate, variant="improved", beta=beta, **kw)
+        return quat_rotate(quat_conj(q), np.array([0.0, 0.0, 1.0]))[-int(15 * rate) :]
+
+    def steps_deg(v):
+        """Angle (deg) the estimated vertical turns from each sample to the next."""
+        return np.degrees(np.arccos(np.clip(np.sum(v[1:] * v[:-1], axis=1), -1.0, 1.0)))
+
+    on, off = vertical(), vertical(madgwick_step_limit=False)
+    assert np.all(np.isfinite(on))
+    # without the limit: about one step of chatter per sample (the defect this setting removes)
+    assert np.mean(steps_deg(off)) > 0.5 * step_deg
+    # with it: the vertical moves by the low-passed noise only (< 0.005 deg per sample) and sits on the truth
+    assert np.mean(steps_deg(on)) < 0.005
+    tilt = np.degrees(np.arccos(np.clip(on[:, 2], -1.0, 1.0)))
+    assert abs(np.mean(tilt) - truth_tilt) < 0.1
