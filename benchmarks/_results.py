@@ -63,8 +63,9 @@ def broad_args(doc: str, argv=None) -> argparse.Namespace:
 
 
 def broad_trials(a: argparse.Namespace, name: str, smoke_trials: int, smoke_head_s: float):
-    """The BROAD trials of ``a.data`` (the first ``smoke_trials``, cut to ``smoke_head_s`` s, in a smoke run), or None
-    (after one line saying so) when the data are not there.  Puts the repository on sys.path."""
+    """The BROAD trials of ``a.data`` (in a smoke run the first ``smoke_trials``, cut to ``smoke_head_s`` s around the
+    first movement, so that the scored samples are not empty), or None (after one line saying so) when the data are
+    not there.  Puts the repository on sys.path."""
     import sys
 
     sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
@@ -76,5 +77,17 @@ def broad_trials(a: argparse.Namespace, name: str, smoke_trials: int, smoke_head
         return None
     trials = broad.load_trials(data)
     if a.smoke:
-        trials = [t.head(smoke_head_s) for t in trials[:smoke_trials]]
+        trials = [_around_first_movement(t, smoke_head_s) for t in trials[:smoke_trials]]
     return trials
+
+
+def _around_first_movement(trial, seconds: float):
+    """``seconds`` of ``trial``, the first half at rest before its first movement sample (the whole head if none)."""
+    import numpy as np
+
+    moving = np.flatnonzero(trial.movement)
+    if moving.size == 0:
+        return trial.head(seconds)
+    k = int(round(seconds * trial.rate))
+    start = max(0, min(int(moving[0]) - k // 2, trial.n - k))
+    return trial.segment(start, start + k)

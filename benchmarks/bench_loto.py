@@ -12,6 +12,11 @@ figure on the other 15 is selected and scored on the held-out trial.  The LOTO f
 scores; its ratio to VQF's mean (defaults, the same trials) is the estimate of the ratio on data you do not have.
 Figures: 6D total RMSE (constant heading offset removed) and 9D total RMSE.  Data: BROAD (Laidig et al. 2021,
 CC BY 4.0).
+
+The headline figures use the neutral defaults (no output lead).  Beside them, labelled, the same estimate under the
+sensor profile of BROAD's IMU (``nmni_fusion.profiles``, ``broad``): its causal output lead is chosen in each fold
+too, among :data:`PROFILE_LEADS` (samples at the trial's rate; 0 is the neutral default), jointly with the gains,
+so the profile's value is cross-validated rather than taken from all 16 trials.
 """
 
 from __future__ import annotations
@@ -50,6 +55,11 @@ def _variant_kw(name: str) -> dict:
     return next(kw for n, kw, _, _ in VARIANTS if n == name)
 
 
+#: the sensor profile whose timing is cross-validated beside the neutral defaults, and its output-lead candidates
+#: (samples at the trial's rate; 0 = the neutral default, whose runs are reused)
+PROFILE = "broad"
+PROFILE_LEADS = (0.0, 0.25, 0.5, 0.75, 1.0)
+
 #: filter -> fixed keyword arguments
 FIXED = {
     "nmni_madgwick_improved": dict(algorithm="madgwick", nmni=True, variant="improved"),
@@ -87,6 +97,7 @@ def main(argv=None) -> int:
     if trials is None:
         return 0
     from nmni_fusion.batch import estimate
+    from nmni_fusion.profiles import PROFILES
     from ptu_reference.evaluation import broad, peers
 
     t0 = time.perf_counter()
@@ -102,36 +113,37 @@ def main(argv=None) -> int:
         )
         for name, fixed in FIXED.items():
             cfgs = configs(name, mode, a.smoke)
-            table = np.array(
-                [
+
+            def run(cfgs, lead=0.0):
+                return [
                     [
-                        broad.trial_metrics(estimate(t.gyr, t.acc, mag(t), t.rate, **fixed, **kw), t, mode)[metric]
+                        broad.trial_metrics(
+                            estimate(
+                                t.gyr,
+                                t.acc,
+                                mag(t),
+                                t.rate,
+                                **fixed,
+                                **kw,
+                                **({"output_lead": lead / t.rate} if lead else {}),
+                            ),
+                            t,
+                            mode,
+                        )[metric]
                         for t in trials
                     ]
                     for kw in cfgs
                 ]
-            )
-            held, picks = loto(table)
+
+            table = np.array(run(cfgs))
             ship = {k: v for k, v in shipped()[name].items() if k in cfgs[0]}
-            i_ship = cfgs.index(ship) if ship in cfgs else None
-            row = {
-                "configurations": len(cfgs),
-                "loto_deg": float(held.mean()),
-                "loto_ratio_to_vqf": float(held.mean() / vqf.mean()),
-                "vqf_deg": float(vqf.mean()),
-                "shipped_deg": None if i_ship is None else float(table[i_ship].mean()),
-                "shipped_ratio_to_vqf": None if i_ship is None else float(table[i_ship].mean() / vqf.mean()),
-                "picks": {
-                    ", ".join(f"{k}={v:g}" for k, v in cfgs[c].items()): picks.count(c) for c in sorted(set(picks))
-                },
-            }
-            figures.setdefault(mode, {})[name] = row
-            print(
-                f"{mode} {name}: LOTO {row['loto_deg']:.3f} deg = {row['loto_ratio_to_vqf']:.3f} x VQF "
-                f"({row['vqf_deg']:.3f}); shipped settings in-sample "
-                + ("-" if i_ship is None else f"{row['shipped_deg']:.3f} = {row['shipped_ratio_to_vqf']:.3f} x VQF")
-                + f"; {len(cfgs)} configurations; picks: {row['picks']}"
-            )
+            figures.setdefault(mode, {})[name] = _row(name, mode, table, cfgs, ship, vqf)
+            # the same under the sensor profile, its output lead chosen per fold among PROFILE_LEADS
+            leads = PROFILE_LEADS[::3] if a.smoke else PROFILE_LEADS
+            pcfgs = [dict(kw, lead_samples=lead) for lead in leads for kw in cfgs]
+            ptable = np.vstack([table if lead == 0.0 else np.array(run(cfgs, lead)) for lead in leads])
+            pship = dict(ship, lead_samples=PROFILES[PROFILE].causal["output_lead"])
+            figures.setdefault(f"{mode}_profile_{PROFILE}", {})[name] = _row(name, mode, ptable, pcfgs, pship, vqf)
     seconds = round(time.perf_counter() - t0, 1)
     print(f"{len(trials)} trials, {seconds} s")
     _results.write(
@@ -142,10 +154,36 @@ def main(argv=None) -> int:
         spread=SPREAD,
         shipped=shipped(),
         fixed=FIXED,
+        profile=PROFILE,
+        profile_leads_samples=list(PROFILE_LEADS),
         vqf_version=_vqf_version(),
         seconds=seconds,
     )
     return 0
+
+
+def _row(name, mode, table, cfgs, ship, vqf) -> dict:
+    """One result row: the LOTO estimate of ``table`` (configurations x trials), the shipped configuration's
+    in-sample figure, and which configuration each fold picked; printed as one line."""
+    held, picks = loto(table)
+    i_ship = cfgs.index(ship) if ship in cfgs else None
+    row = {
+        "configurations": len(cfgs),
+        "loto_deg": float(held.mean()),
+        "loto_ratio_to_vqf": float(held.mean() / vqf.mean()),
+        "vqf_deg": float(vqf.mean()),
+        "shipped_deg": None if i_ship is None else float(table[i_ship].mean()),
+        "shipped_ratio_to_vqf": None if i_ship is None else float(table[i_ship].mean() / vqf.mean()),
+        "picks": {", ".join(f"{k}={v:g}" for k, v in cfgs[c].items()): picks.count(c) for c in sorted(set(picks))},
+    }
+    label = mode if "lead_samples" not in cfgs[0] else f"{mode} profile {PROFILE}"
+    print(
+        f"{label} {name}: LOTO {row['loto_deg']:.3f} deg = {row['loto_ratio_to_vqf']:.3f} x VQF "
+        f"({row['vqf_deg']:.3f}); shipped settings in-sample "
+        + ("-" if i_ship is None else f"{row['shipped_deg']:.3f} = {row['shipped_ratio_to_vqf']:.3f} x VQF")
+        + f"; {len(cfgs)} configurations; picks: {row['picks']}"
+    )
+    return row
 
 
 def _vqf_version() -> str | None:

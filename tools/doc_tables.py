@@ -247,10 +247,17 @@ def loto_estimate(path: str) -> str:
         "| filter | figure | LOTO held-out [°] | × VQF | shipped settings, in-sample [°] | × VQF | VQF [°] | configurations |",
         "|---|---|---:|---:|---:|---:|---:|---:|",
     ]
-    for mode in ("6d", "9d"):
-        for name, r in f.get(mode, {}).items():
+    prof = s.get("profile")
+    keys = [(m, f"{m.upper()} total RMSE") for m in ("6d", "9d")]
+    if prof:
+        keys += [
+            (f"{m}_profile_{prof}", f"{m.upper()} total RMSE, profile `{prof}` (output lead chosen per fold)")
+            for m in ("6d", "9d")
+        ]
+    for key, label in keys:
+        for name, r in f.get(key, {}).items():
             rows.append(
-                f"| `{name}` | {mode.upper()} total RMSE | {_fmt(r['loto_deg'])} | {_fmt(r['loto_ratio_to_vqf'], '.2f')} | "
+                f"| `{name}` | {label} | {_fmt(r['loto_deg'])} | {_fmt(r['loto_ratio_to_vqf'], '.2f')} | "
                 f"{_fmt(r['shipped_deg']) if r['shipped_deg'] is not None else '–'} | "
                 f"{_fmt(r['shipped_ratio_to_vqf'], '.2f') if r['shipped_ratio_to_vqf'] is not None else '–'} | "
                 f"{_fmt(r['vqf_deg'])} | {r['configurations']} |"
@@ -259,6 +266,12 @@ def loto_estimate(path: str) -> str:
     rows.append(
         f"`benchmarks/bench_loto.py`, written {doc['written']} on {doc['machine']['cpus']} CPUs: "
         f"{len(s['trials'])} BROAD trials, VQF {s['vqf_version']}, {s['seconds']} s."
+        + (
+            f"  Profile rows: the output lead among {', '.join(f'{x:g}' for x in s['profile_leads_samples'])} "
+            f"samples, chosen in each fold with the gains; in-sample: the profile's own lead."
+            if prof
+            else ""
+        )
     )
     return "\n".join(rows)
 
