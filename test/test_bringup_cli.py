@@ -1,5 +1,5 @@
-"""Workspace: ``suite-bringup`` (what scripts/bench.sh runs) records a bag the replay tool reads back;
-Ctrl-C ends it cleanly with the bag finalised."""
+"""Workspace: ``suite-bringup`` (what scripts/bench.sh runs) records a bag the replay tool reads back, and its end
+reports no stale channel; Ctrl-C ends it cleanly with the bag finalised."""
 
 import re
 import signal
@@ -35,6 +35,11 @@ def test_bringup_duration_records_a_bag_that_replays(tmp_path):
     assert r.returncode == 0, r.stderr[-2000:]
     assert "Traceback" not in r.stderr
     assert f"bag written: {out}" in r.stdout
+    # the end of a healthy run reports nothing stale: the stopped bench's clock stands still while the recorder
+    # takes what is in flight, and the monitor must not call the channels stale then
+    seen = next(ln for ln in r.stderr.splitlines() if "diagnostics seen:" in ln)
+    assert "STALE" not in seen and "ERROR" not in seen, seen
+    assert "no data for" not in r.stderr, r.stderr[-2000:]
     info = bag_info(out)
     assert not info.truncated and (out / "metadata.yaml").exists()
     n = {t.lstrip("/"): c for t, (_, c) in info.topics.items()}

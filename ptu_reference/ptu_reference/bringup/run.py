@@ -585,8 +585,13 @@ def main(args=None) -> int:
                 warn = status.check_factor(rtf, time.monotonic() - t_start_wall)
                 if warn:
                     print(("\n" if tty else "") + f"{PROG}: {warn}", file=sys.stderr, flush=True)
-        # deliver what is in flight, then finalise
+        # deliver what is in flight to the recorder, then finalise.  Only the recorder spins meanwhile: with the
+        # bench stopped, the clock stands still, and the monitor (and the status line) would otherwise report the
+        # channels stale during this second, as if the run had failed at its end
         b.bench.timer.cancel()
+        for n in list(b.nodes.values()) + [status_node]:
+            if n is not b.recorder:
+                ex.remove_node(n)
         end = time.monotonic() + 1.0
         while time.monotonic() < end:
             ex.spin_once(timeout_sec=0.02)
