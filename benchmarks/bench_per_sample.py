@@ -107,7 +107,7 @@ def _runners(gyr, acc, mag):
         np.zeros(K.STATE_SIZE),
         np.zeros(K.NM_SIZE),
         np.zeros((1, 3)),
-        K.PARAMS.pack([], nmni=0, improved=0, n_bias=1, window=1),
+        K.PARAMS.pack([], nmni=0, improved=0, n_bias=1, window=1, bias_by_time=0, window_by_time=0),
     )
 
     def floor(nothing=nothing, z=z):

@@ -434,3 +434,33 @@ def test_acc_lowpass_before_the_first_rest_changes_nothing_on_a_start_at_rest():
         e_plain = R.inclination_rmse(estimate(p.gyr, p.acc, None, rate=p.rate, **KW[plain]), p)
         assert e < e_off, (name, e, e_off)
         assert e <= e_plain * 1.05, (name, e, e_plain)
+
+
+@pytest.mark.timeout(600)
+def test_other_imu_scene_adopts_the_bias_in_its_short_first_rest():
+    """The second real data set's conditions at once (read at 100 Hz, gyro new at 50 Hz, accelerometer at 25 Hz,
+    x up, moving 1.5 s after power-up): the start-up windows, set in seconds, fill within that first rest although
+    only every other gyro read is new, so the improved variants enter the motion with the bias, and their
+    inclination error is a fraction of the plain filters' (without the fix, 2 to 4 x above them)."""
+    from nmni_fusion.causal import estimate_full
+
+    o = R.scene(seed=1, name="other_imu", **R.SCENES["other_imu"])
+    assert o.movement[int(1.5 * o.rate)] and not o.movement[int(1.4 * o.rate)]
+    head = int(1.5 * o.rate)
+    for name, plain in R.IMPROVED.items():
+        kw = dict(KW[name])
+        r = estimate_full(o.gyr[:head], o.acc[:head], None, o.rate, kw.pop("algorithm"), kw.pop("nmni"), **kw)
+        assert r["bias_calibrated"] and r["held_samples"] > 0.4 * head, name
+        e = R.inclination_rmse(estimate(o.gyr, o.acc, None, rate=o.rate, **KW[name]), o)
+        e_plain = R.inclination_rmse(estimate(o.gyr, o.acc, None, rate=o.rate, **KW[plain]), o)
+        assert e < 0.5 * e_plain, (name, e, e_plain)
+
+
+def test_lever_arm_scene_adds_the_linear_acceleration():
+    """The lever-arm scene: the sensor's specific force departs from gravity by the arm's ω̇ × r + ω × (ω × r)
+    while it moves (about 1 m/s² rms), and not at rest."""
+    s = R.scene(seed=0, name="lever_arm", seconds=14.0, **R.SCENES["lever_arm"])
+    dev = np.abs(np.linalg.norm(s.acc, axis=1) - 9.81)
+    mv = s.movement & (np.arange(s.acc.shape[0]) / s.rate > 4.0)
+    assert np.sqrt(np.mean(dev[mv] ** 2)) > 0.3
+    assert np.sqrt(np.mean(dev[: int(2.5 * s.rate)] ** 2)) < 0.05

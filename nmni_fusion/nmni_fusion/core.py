@@ -63,7 +63,15 @@ class FilterConfig:
         n_bias, n_win = max(n_bias, 1), max(n_win, 1)
         specs_used = [alg, nm, common, imp]
         #: the kernels' parameter record (``kernels.FILTER_PARAMS``, derived from the specs), packed
-        self.fp = K.PARAMS.pack(specs_used, nmni=int(nmni), improved=int(improved), n_bias=n_bias, window=n_win)
+        self.fp = K.PARAMS.pack(
+            specs_used,
+            nmni=int(nmni),
+            improved=int(improved),
+            n_bias=n_bias,
+            window=n_win,
+            bias_by_time=int(t_bias > 0),
+            window_by_time=int(t_win > 0),
+        )
         #: ``fp`` with NMNI off: used for samples before the rate is known (a first sample with Δt = 0), so that no
         #: calibration runs with unresolved windows
         self.fp_pending = self.fp.copy()

@@ -57,6 +57,8 @@ ALGO_CODES = {"madgwick": A_MADGWICK, "mahony": A_MAHONY, "complementary": A_COM
 #:
 #: * ``nmni``, ``improved``: NMNI gating on, the improved variant (resolved by ``core.FilterConfig``);
 #: * ``n_bias``, ``window``: N and n (= W) as sample counts, resolved from the durations and the rate;
+#: * ``bias_by_time``, ``window_by_time``: 1 when N (n) comes from a duration: a held read then counts towards it
+#:   (the window spans its duration, with only new samples in it), else only new samples count;
 #: * ``mag_k``, ``mag_k_clean``, ``mag_k_uncal``: the heading gains 1/mag_tau, 1/mag_tau_clean and 1/mag_tau_uncal
 #:   (0 = off);
 #: * ``mag_hard_iron_confirm_cos``: cos(mag_hard_iron_confirm_tilt).
@@ -64,7 +66,14 @@ PARAMS = SpecRecord(
     FILTER_SPECS,
     flags=True,
     seconds_ns=False,
-    extra={"nmni": np.int64, "improved": np.int64, "n_bias": np.int64, "window": np.int64},
+    extra={
+        "nmni": np.int64,
+        "improved": np.int64,
+        "n_bias": np.int64,
+        "window": np.int64,
+        "bias_by_time": np.int64,
+        "window_by_time": np.int64,
+    },
     derived={
         "mag_k": (np.float64, lambda v: 1.0 / v.mag_tau if v.mag_tau > 0 else 0.0),
         "mag_k_clean": (np.float64, lambda v: 1.0 / v.mag_tau_clean if v.mag_tau_clean > 0.0 else 0.0),
@@ -210,7 +219,8 @@ def filter_state(st):
 
 
 # ---- NMNI state ----------------------------------------------------------------------------------------
-NM_COUNT = 0  # samples seen since (re)calibration start
+NM_COUNT = 0  # calibration progress since its (re)start, in read samples (a window set in seconds counts a new
+# sample with the held reads before it, so that it spans its duration; a window set as a count counts new samples)
 NM_BIAS = 1  # 1..3 ω_bias
 NM_TH = 4  # 4..6 ω_th
 NM_STAT = 7  # 7..9 1 = stationary
@@ -233,13 +243,16 @@ NM_MCUR = (
 NM_MREF = 34  # 34..36 first-rest start-up: magnetometer direction at the start of the calibration window
 NM_PRIOR = 37  # 37..39 the filter's own current bias estimate (improved: NMNI bias + in-motion estimate)
 NM_PRIOR_OK = 40  # 1 while that estimate is trustworthy (estimated in motion long enough, not at its bound)
-NM_SIZE = 41
+NM_CAL_K = 41  # new (not held) gyro samples in the calibration buffer
+NM_CAL_NB = 42  # of them, the bias part (the threshold window follows it)
+NM_CAL_HOLD = 43  # held reads since the last new sample, while calibrating
+NM_SIZE = 44
 
 
 #: The NMNI state as a record (:func:`nmni_state`).
 NMNI_STATE = slot_record(
     [
-        ("count", NM_COUNT, ()),  # samples seen since (re)calibration start
+        ("count", NM_COUNT, ()),  # calibration progress since its (re)start, in read samples
         ("bias", NM_BIAS, (3,)),  # ω_bias
         ("th", NM_TH, (3,)),  # ω_th
         ("stationary", NM_STAT, (3,)),  # 1 = axis stationary
@@ -260,6 +273,9 @@ NMNI_STATE = slot_record(
         ("m_ref", NM_MREF, (3,)),  # first-rest start-up: magnetometer direction at the window start
         ("prior", NM_PRIOR, (3,)),  # the filter's own current bias estimate
         ("prior_ok", NM_PRIOR_OK, ()),  # 1 while that estimate is trustworthy
+        ("cal_k", NM_CAL_K, ()),  # new gyro samples in the calibration buffer
+        ("cal_nb", NM_CAL_NB, ()),  # of them, the bias part
+        ("cal_hold", NM_CAL_HOLD, ()),  # held reads since the last new sample, while calibrating
     ],
     NM_SIZE,
 )
@@ -480,6 +496,8 @@ PRIOR_MIN_TIME = 10.0  # s
 def _cal_seed(n, buf, gx, gy, gz, ax, ay, az, use_acc):
     """Start a calibration window with this sample (the first-rest start-up)."""
     n.count = 1.0
+    n.cal_k = 1.0
+    n.cal_hold = 0.0
     buf[0, 0] = gx
     buf[0, 1] = gy
     buf[0, 2] = gz
@@ -544,15 +562,28 @@ def _cal_feed(n, buf, p, gx, gy, gz, ax, ay, az, use_acc):
                 _cal_seed(n, buf, gx, gy, gz, ax, ay, az, use_acc)
                 return
         c = int(n.count)
+    k = int(n.cal_k)
+    if c == 0:
+        # a new window (the thesis start-up, or a restart): nothing held counts before its first sample
+        k = 0
+        n.cal_hold = 0.0
+    if k >= buf.shape[0]:
+        # (cannot happen: every new sample advances the count by at least one; kept so that no state can write
+        # past the buffer) start a new window
+        n.count = 0.0
+        return
     if c < n_bias:
-        buf[c, 0] = gx
-        buf[c, 1] = gy
-        buf[c, 2] = gz
-        if c == n_bias - 1:
+        buf[k, 0] = gx
+        buf[k, 1] = gy
+        buf[k, 2] = gz
+        w = 1 + int(n.cal_hold) if p.bias_by_time != 0 else 1
+        n.cal_hold = 0.0
+        n.cal_k = k + 1
+        if c + w >= n_bias:
             old0 = n.bias[0]
             old1 = n.bias[1]
             old2 = n.bias[2]
-            if not _robust_bias(n, buf, n_bias, p.nmni_ars_rad):
+            if not _robust_bias(n, buf, k + 1, p.nmni_ars_rad):
                 if first:
                     n.cal_restarts += 1.0
                     n.count = 0.0
@@ -581,20 +612,29 @@ def _cal_feed(n, buf, p, gx, gy, gz, ax, ay, az, use_acc):
                     return
             n.adopt = 1.0
             n.calibrated = 1.0
-        n.count = c + 1
+            n.cal_nb = k + 1
+            n.count = n_bias
+        else:
+            n.count = c + w
         return
-    buf[c, 0] = abs(gx - n.bias[0])
-    buf[c, 1] = abs(gy - n.bias[1])
-    buf[c, 2] = abs(gz - n.bias[2])
-    if c == n_bias + n_win - 1:
-        if not _robust_threshold(n, buf, n_bias, n_win, p.nmni_ars_rad):
+    nb = int(n.cal_nb)
+    buf[k, 0] = abs(gx - n.bias[0])
+    buf[k, 1] = abs(gy - n.bias[1])
+    buf[k, 2] = abs(gz - n.bias[2])
+    w = 1 + int(n.cal_hold) if p.window_by_time != 0 else 1
+    n.cal_hold = 0.0
+    n.cal_k = k + 1
+    if c + w >= n_bias + n_win:
+        if not _robust_threshold(n, buf, nb, k + 1 - nb, p.nmni_ars_rad):
             if first:
                 n.cal_restarts += 1.0
                 n.count = 0.0
             else:
                 _restart_calibration(n)
             return
-    n.count = c + 1
+        n.count = n_bias + n_win
+        return
+    n.count = c + w
 
 
 @njit(cache=True, inline="always")
@@ -604,8 +644,10 @@ def nmni_step(n, buf, p, gx, gy, gz, dt, held=False, ax=0.0, ay=0.0, az=0.0, use
     returns True if all axes are stationary.
 
     ``held``: the sample repeats the previous raw gyro sample (a sensor that updates slower than it is read): it
-    is integrated as usual but is not new information, so it never enters the calibration window and never
-    re-estimates the bias at rest.  ``ax, ay, az`` (unit, ``use_acc``): the accelerometer direction, used by the
+    is integrated as usual but is not new information, so it never enters the calibration window, never
+    confirms a motion onset and never re-estimates the bias at rest.  A window set in seconds still spans its
+    duration (``p.bias_by_time``, ``p.window_by_time``): a new sample counts with the held reads before it, so a
+    gyro that updates at half the read rate fills a 1 s window with half as many samples in 1 s, not in 2 s.  ``ax, ay, az`` (unit, ``use_acc``): the accelerometer direction, used by the
     first-rest start-up to tell a rest from a slow rotation.
 
     Start-up (``p.nmni_startup``): STARTUP_FIRST_REST (default): until a bias and a threshold exist the rate passes
@@ -619,6 +661,8 @@ def nmni_step(n, buf, p, gx, gy, gz, dt, held=False, ax=0.0, ay=0.0, az=0.0, use
     if c < n_bias + n_win:
         if not held:
             _cal_feed(n, buf, p, gx, gy, gz, ax, ay, az, use_acc)
+        elif c > 0:
+            n.cal_hold += 1.0
         if p.nmni_startup == STARTUP_THESIS:
             # the thesis: the sensor is assumed at rest -> output zero rate
             if int(n.count) >= n_bias:
@@ -655,8 +699,10 @@ def nmni_step(n, buf, p, gx, gy, gz, dt, held=False, ax=0.0, ay=0.0, az=0.0, use
             for j in range(3):
                 n.psum[j] = 0.0
         elif n.moving < 0.5:
-            if n.pend + 1.0 < p.motion_confirm_samples:
-                n.pend += 1.0
+            if held or n.pend + 1.0 < p.motion_confirm_samples:
+                # (a held read repeats the last sample: it is integrated, but it confirms nothing)
+                if not held:
+                    n.pend += 1.0
                 for j in range(3):
                     n.psum[j] += n.g[j]
                     n.g[j] = 0.0

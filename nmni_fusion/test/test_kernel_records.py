@@ -131,12 +131,12 @@ def test_kernel_codes_are_the_spec_choices():
 
 def test_pack_rejects_other_objects_and_missing_extras():
     with pytest.raises(TypeError):
-        K.PARAMS.pack([(0.1,)], nmni=1, improved=0, n_bias=1, window=1)
+        K.PARAMS.pack([(0.1,)], nmni=1, improved=0, n_bias=1, window=1, bias_by_time=0, window_by_time=0)
     with pytest.raises(TypeError, match="missing"):
         K.PARAMS.pack([], nmni=1)
     with pytest.raises(TypeError, match="unknown"):
-        K.PARAMS.pack([], nmni=1, improved=0, n_bias=1, window=1, gain=2.0)
-    buf = K.PARAMS.pack([], nmni=1, improved=0, n_bias=3, window=2)
+        K.PARAMS.pack([], nmni=1, improved=0, n_bias=1, window=1, bias_by_time=0, window_by_time=0, gain=2.0)
+    buf = K.PARAMS.pack([], nmni=1, improved=0, n_bias=3, window=2, bias_by_time=0, window_by_time=0)
     assert buf.dtype == np.int64 and K.params_view(buf).beta == pytest.approx(0.40)
 
 

@@ -179,6 +179,59 @@ def test_held_samples_do_not_fill_the_window_or_shrink_the_noise_estimate():
     assert not f.calibrating and f.held_samples == 239
 
 
+@pytest.mark.parametrize("hold", [1, 2, 4])
+@pytest.mark.parametrize("variant", ["thesis", "improved"])
+def test_a_window_set_in_seconds_spans_its_duration_with_held_samples(variant, hold):
+    """A gyro that updates every ``hold`` reads: a window set in seconds (the default) fills in its duration with
+    only the new samples in it, so the start-up takes N + n reads' worth of time at any update rate (with a hold of
+    2 it would take twice as long if held reads did not count, and a 1.5 s rest at power-up would be missed); the
+    bias is still the mean of the new samples only."""
+    gyr_new, acc = _rest(6.0, RATE, 5)
+    idx = (np.arange(gyr_new.shape[0]) // hold) * hold
+    gyr = gyr_new[idx]
+    kw = {} if variant == "thesis" else dict(variant="improved")
+    f = OrientationFilter("mahony", True, **kw)
+    reads = None
+    for i in range(gyr.shape[0]):
+        f.update(gyr[i], acc[i], dt=1.0 / RATE)
+        if not f.calibrating:
+            reads = i + 1
+            break
+    expect = f.config.n_bias + f.config.n_window  # the windows' duration in reads
+    assert reads is not None and abs(reads - expect) <= hold, (reads, expect)
+    assert f.held_samples == reads - len(np.unique(idx[:reads]))
+    new = np.unique(idx[:reads])
+    n_b = int(np.searchsorted(new, f.config.n_bias - 1, side="right"))  # new samples within the bias duration
+    np.testing.assert_allclose(f.bias, gyr_new[new[:n_b]].mean(axis=0), atol=2e-3 / math.sqrt(n_b) * 4)
+    np.testing.assert_allclose(f.bias, BIAS, atol=3e-3)
+
+
+def test_held_read_does_not_confirm_a_motion_onset():
+    """Improved onset confirmation: one gyro sample above the threshold at rest is held back; a held repeat of it
+    is the same sample and confirms nothing, so the next still sample drops it: the orientation ends where it
+    ends after the lone spike.  Two different (new) moving samples confirm the onset and turn it."""
+    gyr, acc = _rest(3.0, RATE, 7)
+    spike = BIAS + np.array([0.0, 0.0, 0.2])  # 11 deg/s on z for one sample: far above the rest threshold
+    spike2 = spike + np.array([0.0, 0.0, 1e-4])
+
+    def turn(samples):
+        f = OrientationFilter("mahony", True, variant="improved")
+        for i in range(gyr.shape[0]):
+            f.update(gyr[i], acc[i], dt=1.0 / RATE)
+        assert not f.calibrating
+        q0 = f.q.copy()
+        for g in samples:
+            f.update(g, acc[0], dt=1.0 / RATE)
+        return math.degrees(2 * math.acos(min(1.0, abs(float(np.dot(f.q, q0))))))
+
+    rest = [gyr[0], gyr[1], gyr[2]]
+    lone = turn([spike, gyr[3]] + rest)
+    held = turn([spike, spike] + rest)
+    confirmed = turn([spike, spike2] + rest)
+    assert abs(held - lone) < 1e-3, (held, lone)
+    assert confirmed > lone + 0.15, (confirmed, lone)  # 2 x 0.2 rad/s x 10 ms = 0.23 deg
+
+
 @pytest.mark.parametrize("rate", [25.0, 119.0, 1000.0])
 def test_windows_are_durations(rate):
     cfg = make_config("madgwick", True, rate=rate)

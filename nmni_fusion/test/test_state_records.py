@@ -83,6 +83,9 @@ NMNI_FIELDS = [
     ("m_ref", 34, 3),
     ("prior", 37, 3),
     ("prior_ok", 40, 1),
+    ("cal_k", 41, 1),
+    ("cal_nb", 42, 1),
+    ("cal_hold", 43, 1),
 ]
 KALMAN_FIELDS = [("theta", 0, 1), ("b", 1, 1), ("P", 2, 4)]
 MAG_FIELDS = [

@@ -174,6 +174,12 @@ SCENES = {
     "jitter": dict(rate=100.0, jitter=0.2),  # sample instants jittered by 0.2 sample rms
     "power_up_in_motion": dict(rate=100.0, motion_start=0.2),
     "vertical_mounting": dict(rate=100.0, vertical=True),  # x axis up (pitch 90 deg)
+    # mounted off the centre of rotation: the turning lever arm adds a linear acceleration of ~1.2 m/s² rms
+    # (2.6 m/s² peak) to the specific force whenever the sensor moves
+    "lever_arm": dict(rate=100.0, arm=(0.25, 0.15, 0.30)),
+    # all of the above that a second real data set shows at once: read at 100 Hz, the gyro new at 50 Hz and the
+    # accelerometer at 25 Hz (held in between), mounted x up, moving 1.5 s after power-up
+    "other_imu": dict(rate=100.0, gyr_hold=2, acc_hold=4, vertical=True, motion_start=1.5),
 }
 
 
@@ -203,6 +209,7 @@ def scene(
     acc_hold: int = 1,
     seed: int = 0,
     amp_dps: float = 60.0,
+    arm=None,
     name: str = "scene",
 ) -> broad.Trial:
     """A simulated LSM9DS1 (imu_driver.sim.sensor error model: noise, quantisation, a random turn-on gyro bias of
@@ -212,7 +219,9 @@ def scene(
     field, ``movement`` the motion window).  ``vertical``:
     mounted with its x axis up.  ``jitter``: the sample instants scatter by that fraction of a sample period
     (rms) while the data are stamped on the nominal grid.  ``gyr_hold`` / ``acc_hold``: the gyro (acc, mag) only
-    updates every that many reads and repeats its value in between."""
+    updates every that many reads and repeats its value in between.  ``arm``: the sensor sits this far (m, sensor
+    axes) from the centre of rotation, which is at rest: its specific force gains the lever arm's linear
+    acceleration ω̇ × r + ω × (ω × r)."""
     from imu_driver.common.quaternion import quat_integrate
     from imu_driver.sim.sensor import ErrorParams, ImuSimulator, interpolate_truth
 
@@ -231,14 +240,20 @@ def scene(
     tk = np.arange(n) / rate + (rng.standard_normal(n) * jitter / rate if jitter > 0 else 0.0)
     tk = np.clip(tk, 0.0, tf[-1])
     tk_ns = np.round(tk * 1e9).astype(np.int64)
-    q, om, _, _ = interpolate_truth(np.round(tf * 1e9).astype(np.int64), qf, wf, np.full(tf.size, 25.0), tk_ns)
+    la_f = None
+    if arm is not None:
+        r = np.asarray(arm, dtype=float)
+        la_f = np.cross(np.gradient(wf, 1.0 / fine, axis=0), r) + np.cross(wf, np.cross(wf, r))
+    q, om, _, la = interpolate_truth(
+        np.round(tf * 1e9).astype(np.int64), qf, wf, np.full(tf.size, 25.0), tk_ns, lin_acc=la_f
+    )
     err = ErrorParams(seed=seed, gyro_bias_turn_on_std=math.radians(0.5))
     sim = ImuSimulator("lsm9ds1", {"gyro_full_scale_dps": 500, "acc_full_scale_g": 4}, err)
     gyr = np.empty((n, 3))
     acc = np.empty((n, 3))
     mag = np.empty((n, 3))
     for k in range(n):
-        s = sim.imu_sample(int(tk_ns[k]), q[k], om[k], 25.0)
+        s = sim.imu_sample(int(tk_ns[k]), q[k], om[k], 25.0, lin_acc=None if la is None else la[k])
         gyr[k] = s.gyr
         acc[k] = s.acc
         mag[k] = sim.mag_sample(int(tk_ns[k]), q[k]).mag * 1e6
