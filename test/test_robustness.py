@@ -438,7 +438,7 @@ def test_acc_lowpass_before_the_first_rest_changes_nothing_on_a_start_at_rest():
 
 @pytest.mark.timeout(600)
 def test_other_imu_scene_adopts_the_bias_in_its_short_first_rest():
-    """The second real data set's conditions at once (read at 100 Hz, gyro new at 50 Hz, accelerometer at 25 Hz,
+    """The second real data set's conditions at once (read at 100 Hz, gyro new at ~49 Hz, accelerometer at ~26 Hz,
     x up, moving 1.5 s after power-up): the start-up windows, set in seconds, fill within that first rest although
     only every other gyro read is new, so the improved variants enter the motion with the bias, and their
     inclination error is a fraction of the plain filters' (without the fix, 2 to 4 x above them)."""

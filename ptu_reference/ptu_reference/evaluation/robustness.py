@@ -177,9 +177,9 @@ SCENES = {
     # mounted off the centre of rotation: the turning lever arm adds a linear acceleration of ~1.2 m/s² rms
     # (2.6 m/s² peak) to the specific force whenever the sensor moves
     "lever_arm": dict(rate=100.0, arm=(0.25, 0.15, 0.30)),
-    # all of the above that a second real data set shows at once: read at 100 Hz, the gyro new at 50 Hz and the
-    # accelerometer at 25 Hz (held in between), mounted x up, moving 1.5 s after power-up
-    "other_imu": dict(rate=100.0, gyr_hold=2, acc_hold=4, vertical=True, motion_start=1.5),
+    # what a second real data set shows at once: read at 100 Hz, the gyro new at about 50 Hz and the accelerometer
+    # at about 26 Hz (held in between: 2-3 and 3-4 reads apart), mounted x up, moving 1.5 s after power-up
+    "other_imu": dict(rate=100.0, gyr_new_hz=49.3, acc_new_hz=26.1, vertical=True, motion_start=1.5),
 }
 
 
@@ -207,6 +207,8 @@ def scene(
     jitter: float = 0.0,
     gyr_hold: int = 1,
     acc_hold: int = 1,
+    gyr_new_hz: float | None = None,
+    acc_new_hz: float | None = None,
     seed: int = 0,
     amp_dps: float = 60.0,
     arm=None,
@@ -219,7 +221,9 @@ def scene(
     field, ``movement`` the motion window).  ``vertical``:
     mounted with its x axis up.  ``jitter``: the sample instants scatter by that fraction of a sample period
     (rms) while the data are stamped on the nominal grid.  ``gyr_hold`` / ``acc_hold``: the gyro (acc, mag) only
-    updates every that many reads and repeats its value in between.  ``arm``: the sensor sits this far (m, sensor
+    updates every that many reads and repeats its value in between; ``gyr_new_hz`` / ``acc_new_hz``: it updates at
+    that rate instead (not a divisor of ``rate``: the reads between updates vary), the new value read at the
+    first read after each update.  ``arm``: the sensor sits this far (m, sensor
     axes) from the centre of rotation, which is at rest: its specific force gains the lever arm's linear
     acceleration ω̇ × r + ω × (ω × r)."""
     from imu_driver.common.quaternion import quat_integrate
@@ -257,6 +261,18 @@ def scene(
         gyr[k] = s.gyr
         acc[k] = s.acc
         mag[k] = sim.mag_sample(int(tk_ns[k]), q[k]).mag * 1e6
+
+    def first_read_of_update(f_new):
+        bucket = np.floor(np.arange(n) / rate * f_new + 0.37)
+        _, first = np.unique(bucket, return_index=True)
+        return first[np.searchsorted(bucket[first], bucket)]
+
+    if gyr_new_hz is not None:
+        gyr = gyr[first_read_of_update(gyr_new_hz)]
+    if acc_new_hz is not None:
+        idx = first_read_of_update(acc_new_hz)
+        acc = acc[idx]
+        mag = mag[idx]
     if gyr_hold > 1:
         gyr = gyr[(np.arange(n) // gyr_hold) * gyr_hold]
     if acc_hold > 1:
