@@ -95,10 +95,6 @@ async def _collect(url, wanted, seconds):
     return got, {c["topic"] for c in channels.values()}
 
 
-@pytest.mark.xfail(
-    reason="known: an inclinometer WARN in the first seconds of the run at a requested 2x real time (start-up transient, not diagnosed)",
-    strict=False,
-)
 @pytest.mark.slow
 def test_first_run_is_healthy_and_served_live():
     pytest.importorskip("websockets")

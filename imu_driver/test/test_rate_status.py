@@ -44,3 +44,29 @@ def test_window_reacts_within_its_length_and_bad_settings_are_refused():
         FrequencyStatus("bad", lambda: 0, min_hz=10.0, max_hz=5.0)
     with pytest.raises(ValueError):
         FrequencyStatus("bad", lambda: 0, min_hz=10.0, window=1)
+
+
+def test_time_before_the_first_message_is_not_a_low_rate():
+    """A node started before its source (and, on sim time, before its first /clock): the window starts at the first
+    sample that has seen a message, so the first rate is over the periods since then, not over the wait; without a
+    quiet start the wait still counts, as in diagnostic_updater."""
+    c = [0]
+    fs = FrequencyStatus("imu rate", lambda: c[0], min_hz=50.0, max_hz=50.0, window=5)
+    assert fs.run(0.0)[:2] == (OK, "waiting for the first message")  # no /clock yet: node time 0
+    for t in (1.0, 2.0, 3.0):  # the source has not started
+        assert fs.run(t)[:2] == (OK, "waiting for the first message")
+    c[0] = 25  # it started at t = 3.5
+    assert fs.run(4.0)[:2] == (OK, "Collecting")
+    c[0] += 50
+    lv, msg, kv = fs.run(5.0)
+    assert (lv, msg) == (OK, "Desired frequency met") and kv["Actual frequency (Hz)"] == pytest.approx(50.0)
+    loud = FrequencyStatus("x", lambda: c2[0], min_hz=50.0, max_hz=50.0, window=5, quiet_until_first=False)
+    c2 = [0]
+    for t in (1.0, 2.0, 3.0):
+        loud.run(t)
+    c2[0] = 25
+    assert loud.run(4.0)[:2] == (WARN, "Frequency too low.")  # 25 events over 3 s
+    # a source that later stops is still an ERROR once the window holds no event
+    for t in (6.0, 7.0, 8.0, 9.0, 10.0):
+        lv, msg, _ = fs.run(t)
+    assert (lv, msg) == (ERROR, "No events recorded.")

@@ -7,7 +7,10 @@ Every diagnostics period the check samples a message counter and the time (the n
 recorded."; below ``min_hz·(1 − tolerance)`` -> WARN "Frequency too low."; above ``max_hz·(1 + tolerance)``
 -> WARN "Frequency too high."; else OK "Desired frequency met".  Keys as diagnostic_updater's.  One deviation:
 before the first message ever (``quiet_until_first``) the check is OK "waiting for the first message" (the
-node's main status reports the missing input), so a node started before its source is not an ERROR.
+node's main status reports the missing input), so a node started before its source is not an ERROR; and the window
+then starts at the first sample that has seen a message, so the time spent waiting for the source is not read as
+a low rate ("Collecting" until a second sample).  A sample at time 0 or before (a node on sim time before its first
+/clock; its ``clock`` status says so) is not taken into the window.
 """
 
 from __future__ import annotations
@@ -45,7 +48,13 @@ class FrequencyStatus:
     def run(self, t_s: float) -> tuple[int, str, dict]:
         """Sample the counter at time ``t_s`` (s) and return ``(level, message, values)``."""
         count = int(self.count_fn())
+        if self.quiet_until_first and not t_s > 0.0:
+            kv = {"Events in window": 0, "Events since startup": count, "Duration of window (s)": 0.0}
+            return OK, ("waiting for the first message" if count == 0 else "Collecting"), kv
         self.samples.append((t_s, count))
+        if self.quiet_until_first:
+            while len(self.samples) > 1 and self.samples[0][1] == 0:
+                self.samples.popleft()  # the time before the first message is not part of the rate
         t0, c0 = self.samples[0]
         window = t_s - t0
         events = count - c0
