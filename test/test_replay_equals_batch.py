@@ -82,7 +82,7 @@ def _replay(bag, algorithm, nmni, use_mag, rate, extra=(), max_samples=None):
                     assert spin_until(ex, lambda: len(out) >= n_imu, 20.0), f"no output for sample {n_imu}"
             assert node.counts["received"] == n_imu and node.counts["skipped"] == 0
             assert node.counts["resets"] == 0
-            return n_imu, out, node.get_clock().now().nanoseconds
+            return n_imu, out, node.get_clock().now().nanoseconds, node.filter.config.values()
         finally:
             ex.shutdown()
             feeder.destroy_node()
@@ -134,30 +134,26 @@ def test_bag_round_trip_matches_trial(short_bag):
     )
 
 
-@pytest.mark.xfail(
-    reason="known: the node runs its first sample before the rate is known (NMNI off for it) while the batch knows the rate; with the windows in seconds the two differ by ~1.5e-5 in q (bound 1e-6)",
-    strict=False,
-)
 @pytest.mark.slow
 def test_replay_nmni_madgwick_6d_equals_batch(short_bag):
+    """The node with its defaults (the improved variant) against the batch engine with the node's parameters.  The
+    node's first sample has no Δt, so its windows in seconds wait for the second; the first sample then runs
+    again with them, so the start-up calibration matches the batch's, which knows the rate from the start."""
     trial, bag = short_bag
-    t_ref, q_batch, _ = _batch_from_bag(bag, trial.rate, algorithm="madgwick", nmni=True, use_mag=False)
-    n, out, now_ns = _replay(bag, "madgwick", True, False, trial.rate)
+    n, out, now_ns, params = _replay(bag, "madgwick", True, False, trial.rate)
+    assert params["variant"] == "improved"
+    t_ref, q_batch, _ = _batch_from_bag(bag, trial.rate, algorithm="madgwick", nmni=True, use_mag=False, **params)
     assert n == trial.n
     _assert_equal(out, t_ref, q_batch)
     assert now_ns == int(t_ref[-1])  # the node's clock is the bag's sim time
 
 
-@pytest.mark.xfail(
-    reason="known: the node runs its first sample before the rate is known (NMNI off for it) while the batch knows the rate; with the windows in seconds the two differ by ~1.5e-5 in q (bound 1e-6)",
-    strict=False,
-)
 @pytest.mark.slow
 def test_replay_nmni_mahony_9d_equals_batch(short_bag):
     """9D: the bag holds imu/mag before imu/data_raw for each stamp, so the node fuses the same pairs."""
     trial, bag = short_bag
     k = int(10.0 * trial.rate)  # first 10 s (the batch filter is causal: a prefix of its output)
-    t_ref, q_batch, _ = _batch_from_bag(bag, trial.rate, algorithm="mahony", nmni=True, use_mag=True)
-    n, out, _ = _replay(bag, "mahony", True, True, trial.rate, max_samples=k)
-    assert n == k
+    n, out, _, params = _replay(bag, "mahony", True, True, trial.rate, max_samples=k)
+    assert n == k and params["variant"] == "improved"
+    t_ref, q_batch, _ = _batch_from_bag(bag, trial.rate, algorithm="mahony", nmni=True, use_mag=True, **params)
     _assert_equal(out, t_ref[:k], q_batch[:k])

@@ -21,6 +21,8 @@ __all__ = ["OrientationFilter", "FilterConfig", "make_config", "tf_rotation", "S
 
 STATUS_NAMES = {K.OK: "ok", K.GYRO_ONLY: "gyro_only", K.SKIPPED: "skipped"}
 _F64 = np.dtype(np.float64)
+#: Samples kept while the rate is not yet known (a first sample without Δt), to be run again once it is.
+PENDING_MAX = 8
 
 
 class FilterConfig:
@@ -141,8 +143,38 @@ class OrientationFilter:
         self.st = np.zeros(K.STATE_SIZE)
         self.nm = np.zeros(K.NM_SIZE)
         self.buf = np.zeros((self.config.buf_len, 3))
+        #: while the windows wait for the rate: (state before the first such sample, its samples, complete)
+        self._pending: tuple | None = None
         if bias is not None:
             self.set_bias(bias)
+
+    def _unresolved_fp(self, sample: tuple) -> np.ndarray:
+        """The parameter record for ``sample`` = (gx, gy, gz, ax, ay, az, mx, my, mz, use_mag, dt) while the windows
+        in seconds still wait for the rate.  Until a Δt is known the samples run with NMNI off and are kept; once
+        it is, the state goes back to before them and they run again with NMNI on, so that the start-up
+        calibration sees them as the batch filter (which knows the rate) does.  Their outputs were published
+        already: at most the NMNI state differs, never the orientation of an initialising first sample."""
+        self._resolve(sample[-1])
+        c = self.config
+        if not c.resolved:
+            if self._pending is None:
+                self._pending = (self.st.copy(), self.nm.copy(), [], True)
+            st0, nm0, rows, complete = self._pending
+            if len(rows) < PENDING_MAX:
+                rows.append(sample)
+            else:
+                self._pending = (st0, nm0, rows, False)
+            return c.fp_pending
+        if self._pending is not None:
+            st0, nm0, rows, complete = self._pending
+            self._pending = None
+            if complete:
+                self.st[:] = st0
+                self.nm[:] = nm0
+                self.buf[:] = 0.0
+                for r in rows:
+                    K.step(self.st, self.nm, self.buf, c.fp, c.code, *r)
+        return c.fp
 
     def _resolve(self, dt: float) -> None:
         """Resolve NMNI windows given in seconds from the first usable Δt (a no-op once resolved)."""
@@ -158,6 +190,7 @@ class OrientationFilter:
         if not np.all(np.isfinite(b)):
             raise ParamError("bias", f"a stored gyro bias must be finite, got {b.tolist()}")
         self.nm[K.NM_BIAS : K.NM_BIAS + 3] = b
+        self._pending = None
 
     # ---- configuration -------------------------------------------------------------------------------
     @property
@@ -178,18 +211,21 @@ class OrientationFilter:
                 self.nm[K.NM_COUNT] = 0
             self.buf = np.zeros((new.buf_len, 3))
         self.config = new
+        self._pending = None
 
     # ---- state ---------------------------------------------------------------------------------------
     def reset(self, recalibrate: bool = True) -> None:
         """Forget the orientation (the next sample re-initialises from accel (+ mag)); with
         ``recalibrate`` also the NMNI bias/threshold (a new start-up calibration follows)."""
         self.st[:] = 0.0
+        self._pending = None
         if recalibrate:
             self.nm[:] = 0.0
 
     def restart_calibration(self) -> None:
         """Start a new NMNI start-up bias calibration (N rest samples, then n threshold samples).  First-rest
         start-up: the current bias stays in use until the next rest gives a new one; thesis start-up: from 0."""
+        self._pending = None
         if self.config.record.nmni_startup == K.STARTUP_THESIS:
             self.nm[:] = 0.0
             return
@@ -332,9 +368,8 @@ class OrientationFilter:
         c = self.config
         fp = c.fp
         if not c.resolved:
-            self._resolve(dt)
+            fp = self._unresolved_fp((gx, gy, gz, ax, ay, az, mx, my, mz, use_mag, dt))
             c = self.config
-            fp = c.fp if c.resolved else c.fp_pending
         return STATUS_NAMES[
             K.step(self.st, self.nm, self.buf, fp, c.code, gx, gy, gz, ax, ay, az, mx, my, mz, use_mag, dt)
         ]
@@ -343,11 +378,6 @@ class OrientationFilter:
         """One sample given as 3-vectors (arrays or sequences; ``mag=None``: 6D).  float64 arrays are read in one
         ``tolist()`` each (the node's and replay's path), anything else through ``float()`` per component."""
         c = self.config
-        fp = c.fp
-        if not c.resolved:
-            self._resolve(float(dt))
-            c = self.config
-            fp = c.fp if c.resolved else c.fp_pending
         if type(gyr) is np.ndarray and gyr.dtype is _F64:
             gx, gy, gz = gyr.tolist()
         else:
@@ -357,13 +387,19 @@ class OrientationFilter:
         else:
             ax, ay, az = float(acc[0]), float(acc[1]), float(acc[2])
         if mag is None:
-            return STATUS_NAMES[
-                K.step(self.st, self.nm, self.buf, fp, c.code, gx, gy, gz, ax, ay, az, 0.0, 0.0, 0.0, False, float(dt))
-            ]
-        if type(mag) is np.ndarray and mag.dtype is _F64:
+            mx = my = mz = 0.0
+            use_mag = False
+        elif type(mag) is np.ndarray and mag.dtype is _F64:
             mx, my, mz = mag.tolist()
+            use_mag = True
         else:
             mx, my, mz = float(mag[0]), float(mag[1]), float(mag[2])
+            use_mag = True
+        dt = float(dt)
+        fp = c.fp
+        if not c.resolved:
+            fp = self._unresolved_fp((gx, gy, gz, ax, ay, az, mx, my, mz, use_mag, dt))
+            c = self.config
         return STATUS_NAMES[
-            K.step(self.st, self.nm, self.buf, fp, c.code, gx, gy, gz, ax, ay, az, mx, my, mz, True, float(dt))
+            K.step(self.st, self.nm, self.buf, fp, c.code, gx, gy, gz, ax, ay, az, mx, my, mz, use_mag, dt)
         ]

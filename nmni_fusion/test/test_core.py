@@ -227,3 +227,31 @@ def test_config_file_matches_spec():
         and NmniParams().nmni_window_time == 0.084
         and make_config().record.beta == 0.40
     )
+
+
+@pytest.mark.parametrize("variant", ["thesis", "improved"])
+@pytest.mark.parametrize("nine", [False, True])
+def test_first_sample_without_dt_runs_again_once_the_rate_is_known(variant, nine):
+    """A node's first sample has no Δt, so windows set in seconds cannot be resolved yet: it runs with NMNI off, is
+    kept, and runs again once the second sample gives the rate.  The per-sample filter then equals the batch
+    engine (which knows the rate from the start) on every sample, also with a stored bias."""
+    from nmni_fusion.batch import estimate_full
+
+    rng = np.random.default_rng(11)
+    rate = 100.0
+    n = 400
+    gyr = np.array([0.01, -0.02, 0.015]) + rng.normal(0, 0.002, (n, 3))
+    gyr[250:] += [0.3, -0.2, 0.4]  # a motion after the start-up rest
+    acc = np.array([0.3, -0.2, 9.8]) + rng.normal(0, 0.03, (n, 3))
+    mag = np.array([20.0, 0.0, -40.0]) + rng.normal(0, 0.3, (n, 3)) if nine else None
+    for bias in (None, [0.005, -0.01, 0.012]):
+        kw = {} if variant == "thesis" else dict(variant="improved")
+        ref = estimate_full(gyr, acc, mag, rate, "madgwick", True, bias=bias, **kw)
+        f = OrientationFilter("madgwick", True, bias=bias, **kw)
+        q = np.empty((n, 4))
+        for i in range(n):
+            f.update(gyr[i], acc[i], None if mag is None else mag[i], dt=0.0 if i == 0 else 1.0 / rate)
+            q[i] = f.q
+        sign = np.sign(np.sum(q * ref["q"], axis=1))[:, None]
+        np.testing.assert_allclose(q, sign * ref["q"], atol=1e-12)
+        np.testing.assert_allclose(f.bias, ref["bias"], atol=1e-15)
