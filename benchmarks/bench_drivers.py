@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Driver benchmark (issue 10): the real driver code against the register-level emulators, in emulated time.
+"""Driver benchmark: the real driver code against the register-level emulators, in emulated time.
 
 For the LSM9DS1 (I2C, FIFO) at 119 Hz and at its maximum ODR 952 Hz, and the LIS2DW12 (SPI, FIFO) at 50 Hz and
 at 1600 Hz, over ``--minutes`` of emulated time (default 10) with a host loop polling every ``--poll-ms`` (±40 %

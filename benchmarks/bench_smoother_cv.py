@@ -1,4 +1,4 @@
-"""Cross-validation of the issue-15 settings on BROAD, with VQF and offlineVQF in the same run (prints tables).
+"""Cross-validation of the improved variants' and the smoother's settings on BROAD, with VQF and offlineVQF in the same run (prints tables).
 
     .venv/bin/python benchmarks/bench_smoother_cv.py [--data DIR] [--part causal,smoother,incl,lead,hardiron,mag,clean]
 

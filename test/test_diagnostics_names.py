@@ -1,6 +1,6 @@
 """Diagnostics follow diagnostic_updater (use_fqn): status names "<fully qualified node>: <task>", and one
 hardware_id per device or channel, so the two LIS2DW12 and the two inclinometers in channel_a/channel_b (same
-node names) are told apart (issue 9, item 11)."""
+node names) are told apart."""
 
 from rclpy.node import Node
 

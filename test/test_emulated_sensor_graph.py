@@ -1,4 +1,4 @@
-"""Workspace graph test (issue 10): emulated chips -> real driver nodes -> fusion -> inclinometers -> monitor.
+"""Workspace graph test: emulated chips -> real driver nodes -> fusion -> inclinometers -> monitor.
 
 The whole suite runs in one process twice over 60 s of sim time (tilt steps, then holding the last pose):
 once with the simulated sensor nodes, once with ``sensors: emulated`` (the hardware driver nodes with

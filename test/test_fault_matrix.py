@@ -1,4 +1,4 @@
-"""Fault-injection matrix (issue 9): each fault class against the REAL nodes, in-process with rclpy.
+"""Fault-injection matrix: each fault class against the REAL nodes, in-process with rclpy.
 
 Every case asserts
   * no non-finite or out-of-range value on any output (collected from the node's topics over DDS);
@@ -350,7 +350,7 @@ def _both(t0, n, zero=False):
 
 @pytest.mark.slow
 def test_monitor_stamps_jumping_back_or_zero_are_followed_not_dropped():
-    """Issue 27 item 3: after a 30 s jump back of both channels' stamps the monitor re-bases its time (WARN
+    """After a 30 s jump back of both channels' stamps the monitor re-bases its time (WARN
     naming the jump, counted) and votes every pair, never STALE while data arrives; all-zero stamps use the
     node clock (WARN, counted) and are voted too; OK again after the hold."""
     with ros_context() as ctx:
@@ -393,7 +393,7 @@ def test_monitor_stamps_jumping_back_or_zero_are_followed_not_dropped():
 
 @pytest.mark.slow
 def test_monitor_sim_time_without_clock_reports_missing_input_on_the_wall_clock():
-    """Issue 27 item 4: use_sim_time:=true and no /clock: 2 s after both inputs stop the monitor is STALE
+    """use_sim_time:=true and no /clock: 2 s after both inputs stop the monitor is STALE
     (wall-clock watchdog), not OK 'channels agree'; data again -> OK."""
     with ros_context() as ctx:
         h = Harness(ctx, _monitor(ctx, use_sim_time=True), ["inclination/voted"])
@@ -599,7 +599,7 @@ def test_sim_time_without_clock_still_reports_and_warns(which):
 
 @pytest.mark.slow
 def test_inclinometer_sim_time_without_clock_reports_stopped_input_on_the_wall_clock(tmp_path):
-    """Issue 27 item 4: use_sim_time:=true, no /clock: when the input stops the inclinometer WARNs 'input
+    """use_sim_time:=true, no /clock: when the input stops the inclinometer WARNs 'input
     stale' within 2 s of wall time (its node clock stands still); input again -> the WARN ends."""
     from oacp_inclinometer.calibration import TemperatureModel
 

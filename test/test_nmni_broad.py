@@ -11,7 +11,7 @@ broad = pytest.importorskip("ptu_reference.evaluation.broad")
 from nmni_fusion.batch import estimate  # noqa: E402
 from nmni_fusion.profiles import profile_params  # noqa: E402
 
-#: the issue-15 figures were chosen for BROAD's IMU: its sensor profile (timing) is part of them
+#: the BROAD figures were chosen for BROAD's IMU: its sensor profile (timing) is part of them
 BROAD_CAUSAL = profile_params("broad", 1000.0 / 3.5)
 BROAD_SMOOTHER = profile_params("broad", 1000.0 / 3.5, "smoother")
 
@@ -71,13 +71,13 @@ def _peer_mean(trials, fn, mode):
 
 
 def _peers_on_all_trials(trials):
-    """The peers module, skipping unless VQF is installed and all 16 shared trials are present (the issue-15 goals
+    """The peers module, skipping unless VQF is installed and all 16 shared trials are present (the BROAD goals
     and the robustness rule are stated on them)."""
     peers = pytest.importorskip("ptu_reference.evaluation.peers")
     if not peers.available()["vqf"]:
         pytest.skip("vqf (the peer) is not installed")
     if len(trials) < 16:
-        pytest.skip(f"the issue-15 goals are stated on the 16 shared BROAD trials, {len(trials)} found")
+        pytest.skip(f"the BROAD goals are stated on the 16 shared BROAD trials, {len(trials)} found")
     return peers
 
 
@@ -141,7 +141,7 @@ def test_issue15_smoother_against_offline_vqf_overall_and_per_group(trials):
 
 @pytest.mark.slow
 def test_issue15_no_group_more_than_10_percent_behind_vqf(trials):
-    """The robustness rule of issue 15 for the shipped causal defaults: on every trials.json group, improved
+    """The robustness rule for the shipped causal defaults: on every trials.json group, improved
     NMNI-Madgwick 6D and improved NMNI-Mahony / NMNI-Madgwick 9D total RMSE <= 1.10 x VQF's on the same trials
     (worst groups measured: 6D tapping 1.09x; 9D tapping 1.03x / 1.09x with the clean-field heading gain, 1.22x /
     1.29x without it)."""

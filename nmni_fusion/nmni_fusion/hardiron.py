@@ -46,9 +46,8 @@ How (unit-free: every field quantity is divided by the reference norm F):
   reference, and the heading would then be lost when it ends.  A permanent change is handled by the rejection
   limit above (the heading follows the new field at the reduced gain).
 
-Measured on BROAD (README, issue 15): 9D improved Mahony 1.683° → 1.515° total RMSE (1.495° with ``magdist``'s
-rejection behind it, the default); trial 33 (2 cm attached magnet) 3.66° → 0.87°; the ten undisturbed trials are
-unchanged to every printed digit (the field never leaves the clean band).
+What it scores on BROAD, with and without it, is measured by ``benchmarks/bench_smoother_cv.py --part hardiron``
+(docs/filters_robustness.md); on the undisturbed trials the field never leaves the clean band and it does not act.
 
 Limits: the offset must be constant in the sensor frame while it is tracked (a magnet *on* the sensor; a soft-iron
 distortion is not modelled); it is observed only through changes of tilt; an offset already present when the

@@ -384,7 +384,7 @@ def _gate(n, j, w, ars):
     return True
 
 
-# Robust start-up calibration (issue 9): the N rest samples and the n threshold samples are screened with the
+# Robust start-up calibration: the N rest samples and the n threshold samples are screened with the
 # median and the MAD (scaled to σ by 1.4826).  Samples further than CAL_K σ (+ 1 ARS step, the quantisation
 # floor) from the median are outliers: they are left out of the bias mean and of the threshold maximum.  More
 # than CAL_MAX_FRACTION outliers on any axis, or a robust spread (1.4826·MAD) above CAL_MAX_SIGMA (rad/s; ~30x the

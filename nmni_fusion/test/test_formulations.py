@@ -1,4 +1,4 @@
-"""The thesis / published formulations pinned against published reference implementations (issue 16).
+"""The thesis / published formulations pinned against published reference implementations.
 
 * Madgwick 9D: one kernel step (``nmni_fusion.kernels.step``, the code the node and the batch engine run) against
   ``ahrs.filters.Madgwick.updateMARG`` (ahrs 0.4.0, pinned in requirements.txt) and against imu_tools'

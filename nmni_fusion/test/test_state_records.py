@@ -1,4 +1,4 @@
-"""Issue 16: the kernels read the filter / NMNI / Kalman / magnetic-disturbance state through named records
+"""The kernels read the filter / NMNI / Kalman / magnetic-disturbance state through named records
 (structured dtypes over the flat ``st`` / ``nm`` arrays).  Pinned here:
 
 * the record fields sit exactly on the documented slots and are views (writes through a record change the flat

@@ -1,4 +1,4 @@
-"""Issue 16: the thesis pipeline order (Fig. V.7: LP -> temperature -> LUT) and the LUT rules (eq. V.3 as written,
+"""The thesis pipeline order (Fig. V.7: LP -> temperature -> LUT) and the LUT rules (eq. V.3 as written,
 the true midpoint, linear interpolation)."""
 
 import numpy as np

@@ -1,4 +1,4 @@
-"""Validation of a whole ``suite-bringup`` configuration BEFORE anything starts (issue 9).
+"""Validation of a whole ``suite-bringup`` configuration BEFORE anything starts.
 
 * :func:`load_config` reads one parameter file; a missing, unreadable, binary (non UTF-8) or malformed file is
   one :class:`~ptu_reference.bringup.run.ConfigError` line naming the file.

@@ -114,8 +114,8 @@ class Bringup:
         floats = None
         planned = []
         try:
-            graph = with_sensors(SUITE_NODES, opts.get("sensors"))  # issue 10
-            graph = with_canopen_route(graph, opts.get("canopen_channel") or "")  # issue 11
+            graph = with_sensors(SUITE_NODES, opts.get("sensors"))
+            graph = with_canopen_route(graph, opts.get("canopen_channel") or "")
         except ValueError as ex:
             raise ConfigError(str(ex)) from None
         for e in graph:

@@ -251,7 +251,7 @@ def launch_plan(config_files, overrides: dict | None = None, tmpdir: str | None 
     return out
 
 
-# ---- issue 11: route one inclinometer channel through CANopen (device -> bus -> reader) ------------------
+# ---- route one inclinometer channel through CANopen (device -> bus -> reader) ------------------
 CANOPEN_CHANNELS = ("channel_a", "channel_b")
 
 
@@ -330,7 +330,7 @@ def with_canopen_route(
     return out
 
 
-# ---- issue 10: the sensors as real driver code against emulated chips (``sensors: emulated``) ---------------
+# ---- the sensors as real driver code against emulated chips (``sensors: emulated``) ---------------
 # the same graph with the simulated sensor nodes replaced by the hardware driver nodes (imu_driver.hw.node) with
 # ``bus: emulated``: the driver code that runs on the robot reads register-level emulated chips that play the
 # bench truth (same error model and seeds), so everything downstream is unchanged.

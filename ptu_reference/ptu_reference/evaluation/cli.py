@@ -448,13 +448,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--json", default=None, metavar="FILE", help="write the results JSON here (benchmarks/results/robustness.json)"
     )
     r.set_defaults(fn=cmd_robustness)
-    from ptu_reference.ptu.procedures import add_parsers as _ptu_procedures  # calibrate-lut, static, dynamic (issue 12)
+    from ptu_reference.ptu.procedures import add_parsers as _ptu_procedures  # calibrate-lut, static, dynamic
 
     _ptu_procedures(sub)
     from ptu_reference.ptu.procedures import add_chamber_parser
 
     add_chamber_parser(sub)
-    from ptu_reference.thesis.cli import add_parser as add_thesis  # issue 16: ptu-bench thesis
+    from ptu_reference.thesis.cli import add_parser as add_thesis  # ptu-bench thesis
 
     add_thesis(sub)
     return p
