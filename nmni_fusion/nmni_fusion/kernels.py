@@ -647,8 +647,9 @@ def nmni_step(n, buf, p, gx, gy, gz, dt, held=False, ax=0.0, ay=0.0, az=0.0, use
     is integrated as usual but is not new information, so it never enters the calibration window, never
     confirms a motion onset and never re-estimates the bias at rest.  A window set in seconds still spans its
     duration (``p.bias_by_time``, ``p.window_by_time``): a new sample counts with the held reads before it, so a
-    gyro that updates at half the read rate fills a 1 s window with half as many samples in 1 s, not in 2 s.  ``ax, ay, az`` (unit, ``use_acc``): the accelerometer direction, used by the
-    first-rest start-up to tell a rest from a slow rotation.
+    gyro that updates at half the read rate fills a 1 s window with half as many samples in 1 s, not in 2 s.
+    ``ax, ay, az`` (unit, ``use_acc``): the accelerometer direction, used by the first-rest start-up to tell a
+    rest from a slow rotation.
 
     Start-up (``p.nmni_startup``): STARTUP_FIRST_REST (default): until a bias and a threshold exist the rate passes
     ungated with the current bias removed (0, or a stored bias) and the filter integrates it; the window fills
