@@ -141,6 +141,9 @@ def test_first_run_is_healthy_and_served_live():
     assert not silent, f"no data on {silent}"
     status = [ln for ln in lines if ln.startswith("t=") and "diag" in ln]
     assert len(status) >= 4
+    # a status line printed while the sim clock had not advanced yet ("x0.0/2": the bench not yet running) can
+    # still show the inclinometers' true pre-data status ("no input yet"): the health check is on the running job
+    status = [ln for ln in status if not re.match(r"t=\s*[\d.]+s x0\.0/", ln)]
     assert all("cal LUT (sim bench)" in ln for ln in status[-3:]), status[-1]
     assert not [ln for ln in status if re.search(r"diag (WARN|ERROR)[^|]*(inclinometer|monitor)", ln)], [
         ln for ln in status if "WARN" in ln or "ERROR" in ln
