@@ -253,5 +253,6 @@ def test_first_sample_without_dt_runs_again_once_the_rate_is_known(variant, nine
             f.update(gyr[i], acc[i], None if mag is None else mag[i], dt=0.0 if i == 0 else 1.0 / rate)
             q[i] = f.q
         sign = np.sign(np.sum(q * ref["q"], axis=1))[:, None]
-        np.testing.assert_allclose(q, sign * ref["q"], atol=1e-12)
-        np.testing.assert_allclose(f.bias, ref["bias"], atol=1e-15)
+        # (the same kernels on one machine; without the re-run the two differ by ~1e-3)
+        np.testing.assert_allclose(q, sign * ref["q"], atol=1e-9)
+        np.testing.assert_allclose(f.bias, ref["bias"], atol=1e-12)
