@@ -63,6 +63,19 @@ def test_status_line_factor_warning_and_summary(tmp_path):
         node = Node("status_probe2", context=ctx)
         try:
             sl = B.StatusLine(node, SUITE_NODES)
+            # before the first sensor sample: a node waiting for input; kept apart from the run's levels
+            sl._diag(
+                DiagnosticArray(
+                    status=[
+                        DiagnosticStatus(
+                            name="/madgwick: orientation filter", level=DiagnosticStatus.ERROR, message="no input"
+                        )
+                    ]
+                )
+            )
+            first = Imu()
+            first.header.stamp = ns_to_stamp(999_000_000)
+            sl._count("/imu/data_raw", first)
             arr = DiagnosticArray(
                 status=[
                     DiagnosticStatus(
@@ -103,9 +116,12 @@ def test_status_line_factor_warning_and_summary(tmp_path):
             (bag / "bag_0.mcap").write_bytes(b"\0" * 3000)
             lines = sl.summary(bag)
             text = "\n".join(lines)
-            assert re.search(r"samples: .*imu/data_raw 77", text)
+            assert re.search(r"samples: .*imu/data_raw 78", text)
             assert "drops: imu/data_raw 3" in text
             assert "diagnostics seen: OK 2 status; WARN 1 (ch_a/inclinometer: inclination)" in text
+            assert "diagnostics before the first sensor sample (nodes waiting for the bench): ERROR 1 (madgwick" in text
+            # at the end: the inclinometer recovered, the madgwick status last said ERROR (before the data)
+            assert "diagnostics at the end: OK 2 status; ERROR 1 (madgwick: orientation filter)" in text
             assert f"bag: {bag} (2.9 KiB)" in text
         finally:
             node.destroy_node()

@@ -295,3 +295,41 @@ def profile_figures(path: str) -> str:
         f"`benchmarks/bench_profiles.py`, written {doc['written']}: {len(doc['settings']['trials'])} BROAD trials."
     )
     return "\n".join(rows)
+
+
+def heading_budget(path: str) -> str:
+    """Per BROAD trial, the 6D heading error of VQF, of the improved variants and of strapdown integration with the
+    rest bias (benchmarks/bench_heading_budget.py), with the mean over the trials."""
+    doc = json.loads((ROOT / path).read_text())
+    f = doc["figures"]
+    names = ("vqf", "nmni_madgwick_improved", "nmni_mahony_improved")
+    rows = [
+        "| trial | VQF total / heading / incl. [°] | improved Madgwick [°] | improved Mahony [°] | "
+        "integration, rest bias: heading [°] | rest bias change [°/s] |",
+        "|---|---:|---:|---:|---:|---:|",
+    ]
+
+    def cell(m):
+        return " / ".join(_fmt(m[k], ".2f") for k in ("total_rmse_deg", "heading_rmse_deg", "inclination_rmse_deg"))
+
+    for trial, r in f["per_trial"].items():
+        change = r["rest_bias_change_dps"]
+        rows.append(
+            f"| {trial} | "
+            + " | ".join(cell(r[n]) for n in names)
+            + f" | {_fmt(r['integration']['heading_rmse_deg'], '.2f')} | "
+            + (_fmt(change, ".3f") if change is not None else "–")
+            + " |"
+        )
+    m = f["means"]
+    rows.append(
+        "| **mean** | "
+        + " | ".join(cell(m[n]) for n in names)
+        + f" | {_fmt(m['integration']['heading_rmse_deg'], '.2f')} | |"
+    )
+    rows.append("")
+    rows.append(
+        f"`benchmarks/bench_heading_budget.py`, written {doc['written']}: {len(doc['settings']['trials'])} BROAD "
+        f"trials, {doc['settings']['seconds']} s."
+    )
+    return "\n".join(rows)

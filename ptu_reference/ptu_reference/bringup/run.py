@@ -35,7 +35,8 @@ Usage::
   (``cal LUT (sim bench)``), the reference angles.  The default real-time factor is 1x; when the machine does not
   keep the requested factor (below 90 % for 5 s) one WARN line says so, once.
 * At the end one summary: samples per topic, drops (samples missing between header stamps), the diagnostics
-  levels seen during the run (with the status names that were not OK), the bag's path and size.
+  levels seen while the sensors ran (with the status names that were not OK; what nodes reported before the first
+  sensor sample, waiting for the bench, on a line of its own), the levels at the end, the bag's path and size.
 * ``--foxglove [PORT]`` adds the Foxglove bridge (``imu_driver.tools.foxglove_bridge``) on 127.0.0.1:PORT.
 """
 
@@ -236,6 +237,9 @@ class StatusLine:
         self.angles: dict[str, tuple] = {}
         self.levels: dict[str, int] = {}
         self.seen_levels: dict[int, set[str]] = {}  # level -> status names that reported it during the run
+        # ... and before the first sensor sample arrived (nodes waiting for the bench to start say so then)
+        self.seen_before_data: dict[int, set[str]] = {}
+        self.first_sample = False
         self.calibrations: dict[str, str] = {}
         self.gaps: dict[str, int] = {}  # samples missing in the header-stamp sequence, per topic
         self._last_stamp: dict[str, int] = {}
@@ -263,6 +267,7 @@ class StatusLine:
         self.wall_prev = time.monotonic()
 
     def _count(self, t, m) -> None:
+        self.first_sample = True
         self.counts[t] += 1
         self._gap(t, m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec)
         if t == "/ptu/rpy":
@@ -291,7 +296,8 @@ class StatusLine:
         for s in arr.status:
             lv = s.level
             self.levels[s.name] = int.from_bytes(lv, "little") if isinstance(lv, bytes) else int(lv)
-            self.seen_levels.setdefault(self.levels[s.name], set()).add(s.name)
+            seen = self.seen_levels if self.first_sample else self.seen_before_data
+            seen.setdefault(self.levels[s.name], set()).add(s.name)
             cal = next((kv.value for kv in s.values if kv.key == "calibration"), None)
             if cal is not None:
                 self.calibrations[s.hardware_id or s.name] = describe_calibration(cal)
@@ -393,8 +399,28 @@ class StatusLine:
             f"or lower to run at a steady factor."
         )
 
+    def _levels_text(self, by_level: dict[int, set[str]]) -> str:
+        """``OK 12 status; WARN 1 (ch_a/inclinometer: inclination)``: each level with its count, the non-OK ones with
+        (at most four of) their names."""
+        parts = []
+        for lv in (0, 1, 2, 3):
+            names = by_level.get(lv)
+            if not names:
+                continue
+            if lv == 0:
+                parts.append(f"OK {len(names)} status")
+            else:
+                shown = sorted(self._short(n) for n in names)
+                parts.append(
+                    f"{self._LEVEL[lv]} {len(names)} ({', '.join(shown[:4])}"
+                    + (f" +{len(shown) - 4}" if len(shown) > 4 else "")
+                    + ")"
+                )
+        return "; ".join(parts)
+
     def summary(self, bag_path=None) -> list[str]:
-        """End-of-run report lines: samples per topic, drops, diagnostics levels seen, the bag's path and size."""
+        """End-of-run report lines: samples per topic, drops, the diagnostics levels seen while the sensors ran (and,
+        apart, those seen before their first sample), the levels at the end, the bag's path and size."""
         out = []
         samples = ", ".join(f"{t.strip('/')} {c}" for t, c in self.counts.items())
         out.append(f"samples: {samples or 'none'}")
@@ -408,23 +434,19 @@ class StatusLine:
         else:
             out.append("drops: 0 (no gap in any sample stream's header stamps)")
         if self.seen_levels:
-            parts = []
-            for lv in (0, 1, 2, 3):
-                names = self.seen_levels.get(lv)
-                if not names:
-                    continue
-                if lv == 0:
-                    parts.append(f"OK {len(names)} status")
-                else:
-                    shown = sorted(self._short(n) for n in names)
-                    parts.append(
-                        f"{self._LEVEL[lv]} {len(names)} ({', '.join(shown[:4])}"
-                        + (f" +{len(shown) - 4}" if len(shown) > 4 else "")
-                        + ")"
-                    )
-            out.append("diagnostics seen: " + "; ".join(parts))
+            out.append("diagnostics seen: " + self._levels_text(self.seen_levels))
         else:
             out.append("diagnostics seen: none received")
+        before = {lv: n for lv, n in self.seen_before_data.items() if lv != 0}
+        if before:
+            out.append(
+                "diagnostics before the first sensor sample (nodes waiting for the bench): " + self._levels_text(before)
+            )
+        if self.levels:
+            at_end: dict[int, set[str]] = {}
+            for name, lv in self.levels.items():
+                at_end.setdefault(lv, set()).add(name)
+            out.append("diagnostics at the end: " + self._levels_text(at_end))
         from imu_driver.common import jit_fallback
 
         k = jit_fallback.status()
