@@ -77,3 +77,21 @@ def test_doc_links_resolve():
             if path and not (f.parent / path).exists():
                 bad.append(f"{f.relative_to(ROOT)} -> {target}")
     assert not bad, "broken links:\n" + "\n".join(bad)
+
+
+def test_every_results_file_is_read_by_a_document_a_test_or_a_tool():
+    """A results file nothing reads is a snapshot that no check keeps current: it would go stale unnoticed."""
+    readers = [
+        p
+        for p in ROOT.rglob("*")
+        if p.suffix in (".md", ".py")
+        and p.is_file()
+        and ".venv" not in p.parts
+        and ".git" not in p.parts
+        and "results" not in p.relative_to(ROOT).parts[:2]
+    ]
+    text = "\n".join(p.read_text(errors="replace") for p in readers)
+    orphans = [
+        f.name for f in sorted((ROOT / "benchmarks" / "results").iterdir()) if f.is_file() and f.name not in text
+    ]
+    assert not orphans, f"results files that no document, test or tool reads: {orphans}"
