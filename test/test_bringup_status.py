@@ -14,6 +14,7 @@ rclpy = pytest.importorskip("rclpy")
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from sensor_msgs.msg import Imu  # noqa: E402
+from std_msgs.msg import Header  # noqa: E402
 
 from imu_driver.common.msg_conv import ns_to_stamp  # noqa: E402
 from imu_driver.common.ros_testing import ros_context  # noqa: E402
@@ -77,21 +78,29 @@ def test_status_line_factor_warning_and_summary(tmp_path):
             first.header.stamp = ns_to_stamp(999_000_000)
             sl._count("/imu/data_raw", first)
             arr = DiagnosticArray(
+                header=Header(stamp=ns_to_stamp(1_000_000_000)),
                 status=[
                     DiagnosticStatus(
                         name="/channel_a/inclinometer: inclination", level=DiagnosticStatus.WARN, message="x"
                     ),
                     DiagnosticStatus(name="/nmni_madgwick: orientation filter", level=DiagnosticStatus.OK, message="y"),
-                ]
+                ],
             )
             sl._diag(arr)
             sl._diag(
                 DiagnosticArray(
+                    header=Header(stamp=ns_to_stamp(2_000_000_000)),
                     status=[
                         DiagnosticStatus(
                             name="/channel_a/inclinometer: inclination", level=DiagnosticStatus.OK, message="x"
                         )
-                    ]
+                    ],
+                )
+            )
+            # after the first sample, a node whose clock has not started yet (stamp 0) is still before the data
+            sl._diag(
+                DiagnosticArray(
+                    status=[DiagnosticStatus(name="/lsm9ds1_sim: clock", level=DiagnosticStatus.WARN, message="no")]
                 )
             )
             # a sample stream at 100 Hz with 3 samples missing
@@ -119,9 +128,12 @@ def test_status_line_factor_warning_and_summary(tmp_path):
             assert re.search(r"samples: .*imu/data_raw 78", text)
             assert "drops: imu/data_raw 3" in text
             assert "diagnostics seen: OK 2 status; WARN 1 (ch_a/inclinometer: inclination)" in text
-            assert "diagnostics before the first sensor sample (nodes waiting for the bench): ERROR 1 (madgwick" in text
+            assert (
+                "diagnostics before the data (nodes waiting for the bench or its clock): WARN 1 (lsm9ds1_sim: clock); "
+                "ERROR 1 (madgwick" in text
+            )
             # at the end: the inclinometer recovered, the madgwick status last said ERROR (before the data)
-            assert "diagnostics at the end: OK 2 status; ERROR 1 (madgwick: orientation filter)" in text
+            assert "diagnostics at the end: OK 2 status; WARN 1 (lsm9ds1_sim: clock); ERROR 1 (madgwick" in text
             assert f"bag: {bag} (2.9 KiB)" in text
         finally:
             node.destroy_node()

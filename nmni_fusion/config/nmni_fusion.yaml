@@ -1,4 +1,4 @@
-# generated from nmni_fusion.node.config_yaml() (NodeParams, MadgwickParams, MahonyParams, ComplementaryParams, KalmanParams, NmniParams, CommonParams, ImprovedParams, PlausibilityParams); do not edit by hand
+# generated from nmni_fusion.node.config_yaml() (NodeParams, MadgwickParams, MahonyParams, ComplementaryParams, KalmanParams, NmniParams, CommonParams, ImprovedParams, PlausibilityParams, TiltCheckParams); do not edit by hand
 /**:
   ros__parameters:
     # orientation filter; one of 'madgwick', 'mahony', 'complementary', 'kalman'; read-only
@@ -203,3 +203,9 @@
     temperature_max: 85.0
     # diagnostics WARN this long after the last implausible value [s]; [0, 3600]
     implausible_hold: 2.0
+    # time constant of the low-pass of the world-frame specific force whose angle to the up axis is the tilt disagreement (0 = check off) [s]; [0, 1000]
+    tilt_check_tau: 5.0
+    # diagnostics WARN when the tilt disagreement is above this for tilt_check_time [deg]; [0.1, 180]
+    tilt_check_max: 20.0
+    # how long the tilt disagreement must be above tilt_check_max before the WARN (the time below it since counts against it), and below it before the WARN ends [s]; [0, 1000]
+    tilt_check_time: 5.0

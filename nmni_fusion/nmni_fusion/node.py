@@ -39,6 +39,7 @@ from imu_driver.common.quaternion import (
     quat_normalize,
     quat_rotate,
     quat_to_rpy_scalar,
+    world_frame_quat,
 )
 from imu_driver.common.ros_node import DiagnosticsPublisher, SpecParameters, hardware_id, sensor_qos_kwargs
 
@@ -54,6 +55,7 @@ from .imu_tools_compat import (
     complementary_ros_name,
     dropin_ros_name,
 )
+from .tilt_check import TiltCheck, TiltCheckParams
 from .params import (
     ALGORITHM_SPECS,
     FILTER_SPECS,
@@ -83,7 +85,7 @@ FROZEN_STAMPS = 3
 
 def all_specs() -> tuple[type[ParamSpec], ...]:
     """Every parameter spec the node declares (NodeParams first)."""
-    return (NodeParams,) + FILTER_SPECS + (PlausibilityParams,)
+    return (NodeParams,) + FILTER_SPECS + (PlausibilityParams, TiltCheckParams)
 
 
 def config_yaml(node_name: str = "/**") -> str:
@@ -158,6 +160,9 @@ class FusionNode(Node):
             bias_state_errors=0,
         )
         self.plaus = Plausibility(self.params.get(PlausibilityParams))
+        # the output check: does the estimate's tilt agree with the low-passed specific force (nmni_fusion.tilt_check)
+        self.tilt = TiltCheck(self.params.get(TiltCheckParams), up=self._world_up(self.params.values))
+        self._tilt_warning = False
         self._frozen_stamps = 0  # consecutive samples whose header stamp did not advance
         self._last_fallback_wall = -1e9
         self._last_t: float | None = None
@@ -232,8 +237,15 @@ class FusionNode(Node):
             kw.update(values[spec.__name__].to_dict())
         return make_config(npar.algorithm, npar.nmni, **kw)
 
+    @staticmethod
+    def _world_up(values: dict) -> tuple[float, float, float]:
+        """The world frame's up axis in its own axes (where the specific force at rest points)."""
+        return tuple(quat_rotate(world_frame_quat(values["CommonParams"].world_frame), [0.0, 0.0, 1.0]).tolist())
+
     def _on_params(self, values: dict) -> None:
         self.plaus.set_params(values[PlausibilityParams.__name__])
+        self.tilt.params = values[TiltCheckParams.__name__]
+        self.tilt.up = self._world_up(values)
         cfg = self._make_config(values)
         npar: NodeParams = values["NodeParams"]
         kw = {k: v for k, v in cfg.values().items()}
@@ -273,6 +285,7 @@ class FusionNode(Node):
 
     def _reset(self, why: str, key: str) -> None:
         self.filter.reset(recalibrate=False)
+        self.tilt.reset()
         self.counts["resets"] += 1
         self.counts[key] += 1
         self.get_logger().warning(f"filter reset: {why} (reset #{self.counts['resets']})")
@@ -413,7 +426,12 @@ class FusionNode(Node):
         ):
             self._skip("nonfinite")
             self.filter.reset(recalibrate=False)
+            self.tilt.reset()
             return None
+        self.tilt.update(ax, ay, az, qw, qx, qy, qz, dt)
+        if self.tilt.warning != self._tilt_warning:
+            self._tilt_warning = not self._tilt_warning
+            self.diag.check_level_change()
         if self._post is not None:  # only the imu_tools output options (_on_imu) need it: not on the hot path
             self._last_mag_used = (mx, my, mz, use_mag)
         return q
@@ -574,6 +592,9 @@ class FusionNode(Node):
             kv[f"{ax}_omega_bias_rad_s"] = float(bias[i])
         kv.update({k: int(v) for k, v in sorted(self.counts.items())})
         kv["bias_calibrated"] = self.filter.bias_calibrated
+        kv["tilt_disagreement_deg"] = float(self.tilt.angle)
+        kv["tilt_disagreement_max_deg"] = float(self.tilt.max_angle)
+        kv["tilt_warnings"] = self.tilt.warnings
         kv["held_samples"] = self.filter.held_samples
         kv["calibration_restarts"] = self.filter.calibration_restarts
         kv["calibration_outliers"] = self.filter.calibration_outliers
@@ -600,6 +621,8 @@ class FusionNode(Node):
             )
         elif implausible:
             level, msg = WARN, implausible_msg
+        elif self.tilt.warning:
+            level, msg = WARN, self.tilt.message()
         elif now - self._last_fallback_wall < 2.0:
             level, msg = (
                 WARN,

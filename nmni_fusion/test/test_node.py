@@ -23,6 +23,9 @@ from imu_driver.common.ros_testing import ros_context, spin_until  # noqa: E402
 from imu_driver.sim.sensor import ErrorParams, simulate  # noqa: E402
 from nmni_fusion.node import FusionNode  # noqa: E402
 from nmni_fusion.params import ImprovedParams  # noqa: E402
+from nmni_fusion.tilt_check import TiltCheckParams  # noqa: E402
+
+TILT_MAX = TiltCheckParams().tilt_check_max
 
 RATE = 119.0
 
@@ -252,3 +255,42 @@ def test_fusion_node_reports_the_hard_iron_tracker():
         assert kv["mag_samples_rejected"] > 150 and kv["mag_samples_compensated"] == 0
         assert level == 1 and text.startswith("magnetic disturbance: heading on the gyro"), text
         node.destroy_node()
+
+
+def _roll_stream(seconds=60.0, rate=100.0, deg_per_s=False):
+    """A sensor rolling from level to 40° and back about x at 0.05 Hz (at most 6.3 °/s: in deg/s still a plausible
+    value in rad/s for the LSM9DS1's range): (t, gyro, acc) rows as a driver publishes them
+    (a tilt error that averages out over the check's low-pass, such as an oscillation about the truth, is not
+    what the check can see: the roll here is one-sided)."""
+    t = np.arange(int(seconds * rate)) / rate
+    w = 2 * np.pi * 0.05
+    roll = math.radians(20.0) * (1.0 - np.cos(w * t))
+    rate_x = math.radians(20.0) * w * np.sin(w * t)
+    acc = np.c_[np.zeros_like(t), 9.81 * np.sin(roll), 9.81 * np.cos(roll)]
+    gyr = np.c_[np.degrees(rate_x) if deg_per_s else rate_x, np.zeros_like(t), np.zeros_like(t)]
+    return t, gyr, acc
+
+
+def test_fusion_node_warns_when_the_tilt_disagrees_with_gravity():
+    """The output check in the node: a driver publishing the gyro in deg/s makes the estimate's tilt disagree with
+    the low-passed specific force, the status goes to WARN naming the check and the counters say so; a right
+    stream after a reset stays OK.  Samples go to the node's sample path directly (the DDS path is covered above)."""
+    with ros_context() as ctx:
+        node = FusionNode("nmni_tilt", context=ctx, parameter_overrides=[Parameter("stale_timeout", value=600.0)])
+        try:
+            t, gyr, acc = _roll_stream(deg_per_s=True)
+            for k in range(t.size):
+                now = node.get_clock().now().nanoseconds * 1e-9
+                assert node._step(now, float(t[k]), *gyr[k].tolist(), *acc[k].tolist()) is not None
+            level, text, kv = node._status()[0][1:]
+            assert level == 1 and text.startswith("tilt disagrees with gravity"), text
+            assert kv["tilt_warnings"] == 1 and kv["tilt_disagreement_max_deg"] > TILT_MAX, kv
+            node._reset("test", "resets_gap")  # a reset starts the check again
+            t, gyr, acc = _roll_stream()
+            for k in range(t.size):
+                now = node.get_clock().now().nanoseconds * 1e-9
+                node._step(now, 100.0 + float(t[k]), *gyr[k].tolist(), *acc[k].tolist())
+            level, text, kv = node._status()[0][1:]
+            assert "tilt disagrees" not in text and kv["tilt_disagreement_max_deg"] < TILT_MAX / 4, (text, kv)
+        finally:
+            node.destroy_node()

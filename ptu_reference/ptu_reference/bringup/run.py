@@ -36,7 +36,7 @@ Usage::
   keep the requested factor (below 90 % for 5 s) one WARN line says so, once.
 * At the end one summary: samples per topic, drops (samples missing between header stamps), the diagnostics
   levels seen while the sensors ran (with the status names that were not OK; what nodes reported before the first
-  sensor sample, waiting for the bench, on a line of its own), the levels at the end, the bag's path and size.
+  sensor sample or before their clock started, waiting for the bench, on a line of its own), the levels at the end, the bag's path and size.
 * ``--foxglove [PORT]`` adds the Foxglove bridge (``imu_driver.tools.foxglove_bridge``) on 127.0.0.1:PORT.
 """
 
@@ -237,7 +237,7 @@ class StatusLine:
         self.angles: dict[str, tuple] = {}
         self.levels: dict[str, int] = {}
         self.seen_levels: dict[int, set[str]] = {}  # level -> status names that reported it during the run
-        # ... and before the first sensor sample arrived (nodes waiting for the bench to start say so then)
+        # ... and before the data (before the first sensor sample, or stamped by a node whose clock has not started)
         self.seen_before_data: dict[int, set[str]] = {}
         self.first_sample = False
         self.calibrations: dict[str, str] = {}
@@ -293,10 +293,14 @@ class StatusLine:
         self.angles[t] = (m.vector.x, m.vector.y, m.vector.z)
 
     def _diag(self, arr) -> None:
+        # before the data: no sensor sample yet, or the reporting node has no time yet (on sim time its clock reads
+        # zero until its first /clock, and its statuses are stamped so)
+        stamp = arr.header.stamp
+        before = not self.first_sample or (stamp.sec == 0 and stamp.nanosec == 0)
         for s in arr.status:
             lv = s.level
             self.levels[s.name] = int.from_bytes(lv, "little") if isinstance(lv, bytes) else int(lv)
-            seen = self.seen_levels if self.first_sample else self.seen_before_data
+            seen = self.seen_before_data if before else self.seen_levels
             seen.setdefault(self.levels[s.name], set()).add(s.name)
             cal = next((kv.value for kv in s.values if kv.key == "calibration"), None)
             if cal is not None:
@@ -420,7 +424,7 @@ class StatusLine:
 
     def summary(self, bag_path=None) -> list[str]:
         """End-of-run report lines: samples per topic, drops, the diagnostics levels seen while the sensors ran (and,
-        apart, those seen before their first sample), the levels at the end, the bag's path and size."""
+        apart, those reported before the data), the levels at the end, the bag's path and size."""
         out = []
         samples = ", ".join(f"{t.strip('/')} {c}" for t, c in self.counts.items())
         out.append(f"samples: {samples or 'none'}")
@@ -440,7 +444,7 @@ class StatusLine:
         before = {lv: n for lv, n in self.seen_before_data.items() if lv != 0}
         if before:
             out.append(
-                "diagnostics before the first sensor sample (nodes waiting for the bench): " + self._levels_text(before)
+                "diagnostics before the data (nodes waiting for the bench or its clock): " + self._levels_text(before)
             )
         if self.levels:
             at_end: dict[int, set[str]] = {}
