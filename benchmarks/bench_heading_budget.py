@@ -99,17 +99,16 @@ def main(argv=None) -> int:
     trials = _results.broad_trials(a, "bench_heading_budget", 2, 6.0)
     if trials is None:
         return 0
-    from nmni_fusion.batch import VARIANTS, estimate
+    from nmni_fusion.batch import estimate, variant_kwargs
     from ptu_reference.evaluation import peers
 
-    kw_of = {n: kw for n, kw, _, _ in VARIANTS}
     grid = [(0.0, 0.0, 0.0)] if a.smoke else list(itertools.product(SCALE_GRID, repeat=3))
     t0 = time.perf_counter()
     per_trial = {}
     for t in trials:
         row = {"vqf": _metrics(peers.run_vqf(t.gyr, t.acc, None, t.rate), t)}
         for name in FILTERS:
-            row[name] = _metrics(estimate(t.gyr, t.acc, None, t.rate, **kw_of[name]), t)
+            row[name] = _metrics(estimate(t.gyr, t.acc, None, t.rate, **variant_kwargs(name)), t)
         q_int, bias = integration_estimate(t)
         row["integration"] = _metrics(q_int, t)
         row["integration_bias_dps"] = [float(v) for v in np.degrees(bias)]

@@ -50,9 +50,9 @@ def shipped() -> dict[str, dict]:
 
 
 def _variant_kw(name: str) -> dict:
-    from nmni_fusion.batch import VARIANTS
+    from nmni_fusion.batch import variant_kwargs
 
-    return next(kw for n, kw, _, _ in VARIANTS if n == name)
+    return variant_kwargs(name)
 
 
 #: the sensor profile whose timing is cross-validated beside the neutral defaults, and its output-lead candidates

@@ -32,11 +32,10 @@ def main(argv=None) -> int:
     trials = _results.broad_trials(a, "bench_profiles", 2, 6.0)
     if trials is None:
         return 0
-    from nmni_fusion.batch import VARIANTS, estimate
+    from nmni_fusion.batch import estimate, variant_kwargs
     from nmni_fusion.profiles import profile_params
     from ptu_reference.evaluation import broad, peers
 
-    kw_of = {n: kw for n, kw, _, _ in VARIANTS}
     t0 = time.perf_counter()
 
     def mean(fn, mode, metric):
@@ -58,7 +57,7 @@ def main(argv=None) -> int:
         for prof in PROFILES_RUN:
 
             def run(t, m, name=name, prof=prof, kind=kind):
-                return estimate(t.gyr, t.acc, m, t.rate, **kw_of[name], **profile_params(prof, t.rate, kind))
+                return estimate(t.gyr, t.acc, m, t.rate, **variant_kwargs(name), **profile_params(prof, t.rate, kind))
 
             r = {f: mean(run, *mm) for f, mm in figs.items()}
             rows[f"{name}@{prof}"] = {

@@ -4,10 +4,7 @@ benchmarks/results/heading_budget.json agrees with broad.json on the figures bot
 variants, 6D, per trial; each file written by one run, tolerance 1e-3 deg).
 BROAD: Laidig, Caruso, Cereatti and Seel, 2021, Data 6(7):72."""
 
-import importlib.util
-import json
 import math
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -19,19 +16,6 @@ from ptu_reference.evaluation.broad import Trial, trial_metrics
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results"
 TOL = 1e-3
-
-
-def _bench():
-    spec = importlib.util.spec_from_file_location(
-        "bench_heading_budget_mod", ROOT / "benchmarks" / "bench_heading_budget.py"
-    )
-    mod = importlib.util.module_from_spec(spec)
-    sys.path.insert(0, str(ROOT / "benchmarks"))
-    try:
-        spec.loader.exec_module(mod)
-    finally:
-        sys.path.remove(str(ROOT / "benchmarks"))
-    return mod
 
 
 def _trial(scale=1.0, bias=(0.004, -0.003, 0.005), rate=100.0):
@@ -48,8 +32,8 @@ def _trial(scale=1.0, bias=(0.004, -0.003, 0.005), rate=100.0):
     return Trial(name="synthetic", rate=rate, gyr=gyr, acc=z, mag=z, quat=q, movement=moving)
 
 
-def test_integration_with_the_rest_bias_is_exact_for_a_constant_bias():
-    bench = _bench()
+def test_integration_with_the_rest_bias_is_exact_for_a_constant_bias(benchmark_module):
+    bench = benchmark_module("bench_heading_budget")
     tr = _trial()
     q, bias = bench.integration_estimate(tr)
     assert np.allclose(bias, (0.004, -0.003, 0.005), atol=1e-12)
@@ -58,16 +42,16 @@ def test_integration_with_the_rest_bias_is_exact_for_a_constant_bias():
     assert bench.rest_bias_change(tr) == pytest.approx(0.0, abs=1e-9)
 
 
-def test_integration_sees_a_gyro_scale_error_as_heading_error():
-    bench = _bench()
+def test_integration_sees_a_gyro_scale_error_as_heading_error(benchmark_module):
+    bench = benchmark_module("bench_heading_budget")
     q, _ = bench.integration_estimate(_trial(scale=1.01))
     m = trial_metrics(q, _trial(scale=1.01), "6d")
     # 1 % of roughly 10 rad about the vertical
     assert m["heading_rmse_deg"] > 0.5, m
 
 
-def test_rest_segments_and_a_trial_without_rest():
-    bench = _bench()
+def test_rest_segments_and_a_trial_without_rest(benchmark_module):
+    bench = benchmark_module("bench_heading_budget")
     assert bench.rest_segments(np.array([False, False, True, True, False, True])) == [(0, 2), (4, 5)]
     tr = _trial()
     moving = Trial(**{**tr.__dict__, "movement": np.ones(tr.n, dtype=bool)})
@@ -75,15 +59,8 @@ def test_rest_segments_and_a_trial_without_rest():
         bench.integration_estimate(moving)
 
 
-def _load(name):
-    p = RESULTS / name
-    if not p.exists():
-        pytest.skip(f"benchmarks/results/{name} not written yet")
-    return json.loads(p.read_text())
-
-
-def test_heading_budget_results_agree_with_broad_results():
-    doc, broad_doc = _load("heading_budget.json"), _load("broad.json")
+def test_heading_budget_results_agree_with_broad_results(results_file):
+    doc, broad_doc = results_file("heading_budget.json"), results_file("broad.json")
     f = doc["figures"]
     assert doc["benchmark"] == "bench_heading_budget.py" and len(doc["settings"]["trials"]) == 16
     res = broad_doc["results"]

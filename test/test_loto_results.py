@@ -5,10 +5,7 @@ other benchmarks that run the same settings (broad.json: the neutral defaults; p
 The files are compared with each other, each written by one run on one machine; tolerance 1e-3 deg.
 BROAD: Laidig, Caruso, Cereatti and Seel, 2021, Data 6(7):72."""
 
-import importlib.util
-import json
 import math
-import sys
 from pathlib import Path
 
 import pytest
@@ -19,27 +16,9 @@ FILTERS = ("nmni_madgwick_improved", "nmni_mahony_improved")
 TOL = 1e-3
 
 
-def _load(name):
-    p = RESULTS / name
-    if not p.exists():
-        pytest.skip(f"benchmarks/results/{name} not written yet")
-    return json.loads(p.read_text())
-
-
-def _bench_loto():
-    spec = importlib.util.spec_from_file_location("bench_loto_mod", ROOT / "benchmarks" / "bench_loto.py")
-    mod = importlib.util.module_from_spec(spec)
-    sys.path.insert(0, str(ROOT / "benchmarks"))
-    try:
-        spec.loader.exec_module(mod)
-    finally:
-        sys.path.remove(str(ROOT / "benchmarks"))
-    return mod
-
-
-def test_loto_covers_both_variants_modes_and_the_profile():
-    doc = _load("loto.json")
-    bench = _bench_loto()
+def test_loto_covers_both_variants_modes_and_the_profile(results_file, benchmark_module):
+    doc = results_file("loto.json")
+    bench = benchmark_module("bench_loto")
     s, f = doc["settings"], doc["figures"]
     assert doc["benchmark"] == "bench_loto.py" and len(s["trials"]) == 16, s["trials"]
     assert s["profile"] == bench.PROFILE and s["profile_leads_samples"] == list(bench.PROFILE_LEADS)
@@ -59,10 +38,10 @@ def test_loto_covers_both_variants_modes_and_the_profile():
                 assert lead in bench.PROFILE_LEADS, pick
 
 
-def test_loto_in_sample_figures_agree_with_broad_and_profiles_results():
-    doc = _load("loto.json")
-    broad_doc, prof_doc = _load("broad.json"), _load("profiles.json")
-    bench = _bench_loto()
+def test_loto_in_sample_figures_agree_with_broad_and_profiles_results(results_file, benchmark_module):
+    doc = results_file("loto.json")
+    broad_doc, prof_doc = results_file("broad.json"), results_file("profiles.json")
+    bench = benchmark_module("bench_loto")
     rows = prof_doc["figures"]["rows"]
     for name in FILTERS:
         for mode in ("6d", "9d"):

@@ -9,12 +9,11 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from nmni_fusion.batch import VARIANTS, estimate
+from nmni_fusion.batch import estimate, variant_kwargs
 from nmni_fusion.tilt_check import TiltCheckParams, tilt_disagreement
 from ptu_reference.evaluation import broad
 from ptu_reference.evaluation import robustness as R
 
-KW = {n: kw for n, kw, _, _ in VARIANTS}
 IMPROVED = ("nmni_madgwick_improved", "nmni_mahony_improved")
 #: the largest disagreements seen here: about 4 deg on BROAD's fast translation trials, 10 deg when one of them is
 #: started in motion (its first 5 s of linear acceleration are the whole low-pass then): a healthy estimate must
@@ -23,7 +22,7 @@ HEALTHY_MAX = 0.6 * TiltCheckParams().tilt_check_max
 
 
 def _check(trial, name, mag=False):
-    q = estimate(trial.gyr, trial.acc, trial.mag if mag else None, trial.rate, **KW[name])
+    q = estimate(trial.gyr, trial.acc, trial.mag if mag else None, trial.rate, **variant_kwargs(name))
     return tilt_disagreement(q, trial.acc, trial.rate)
 
 

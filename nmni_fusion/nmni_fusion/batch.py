@@ -19,7 +19,7 @@ from imu_driver.common.params import ParamError
 
 from .causal import estimate_full
 
-__all__ = ["estimate", "estimate_full", "VARIANTS"]
+__all__ = ["estimate", "estimate_full", "VARIANTS", "variant_kwargs"]
 
 _M = ("6d", "9d")
 #: Named configurations for evaluation tools: ``(name, estimate kwargs, modes, description)``.
@@ -62,6 +62,14 @@ VARIANTS = [
         "refinement (non-causal; nmni_fusion.smoother), β = 0.02",
     ),
 ]
+
+
+def variant_kwargs(name: str) -> dict:
+    """The :func:`estimate` keyword arguments of the named variant of :data:`VARIANTS` (a new dict)."""
+    for n, kw, _, _ in VARIANTS:
+        if n == name:
+            return dict(kw)
+    raise KeyError(f"no variant named {name!r} (known: {', '.join(n for n, _, _, _ in VARIANTS)})")
 
 
 def estimate(

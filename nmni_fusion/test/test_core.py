@@ -256,3 +256,13 @@ def test_first_sample_without_dt_runs_again_once_the_rate_is_known(variant, nine
         # (the same kernels on one machine; without the re-run the two differ by ~1e-3)
         np.testing.assert_allclose(q, sign * ref["q"], atol=1e-9)
         np.testing.assert_allclose(f.bias, ref["bias"], atol=1e-12)
+
+
+def test_variant_kwargs_names_every_variant_and_refuses_an_unknown_one():
+    from nmni_fusion.batch import VARIANTS, variant_kwargs
+
+    for name, kw, _, _ in VARIANTS:
+        got = variant_kwargs(name)
+        assert got == kw and got is not kw  # a copy: a caller's change cannot reach the table
+    with pytest.raises(KeyError, match="no variant named 'nope'"):
+        variant_kwargs("nope")
