@@ -3,7 +3,7 @@ on the same trials in the same run (writes benchmarks/results/loto.json).
 
     .venv/bin/python benchmarks/bench_loto.py [--data DIR] [--json benchmarks/results/loto.json] [--smoke]
 
-The shipped settings (``nmni_fusion.params.RECOMMENDED``: improved NMNI-Madgwick, β 0.02; improved NMNI-Mahony,
+The shipped settings (``nmni_fusion.params.RECOMMENDED``: improved NMNI-Madgwick, β 0.1; improved NMNI-Mahony,
 thesis Kp/Ki) were chosen among neighbouring values, partly on BROAD.  Their figure on BROAD is therefore an
 in-sample figure.  This benchmark measures what a trial that took no part in the choice would see: every
 configuration of :func:`configs` (the shipped values and their neighbours, :data:`SPREAD`: the gain, the

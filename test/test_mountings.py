@@ -21,13 +21,14 @@ import pytest
 
 R = pytest.importorskip("ptu_reference.evaluation.robustness")
 from nmni_fusion.batch import estimate  # noqa: E402
+from nmni_fusion.params import RECOMMENDED  # noqa: E402
 
 INVARIANT = [
     ("madgwick", dict(algorithm="madgwick", nmni=False)),
     ("nmni_madgwick", dict(algorithm="madgwick", nmni=True)),
     ("mahony", dict(algorithm="mahony", nmni=False)),
     ("nmni_mahony", dict(algorithm="mahony", nmni=True)),
-    ("nmni_madgwick_improved", dict(algorithm="madgwick", nmni=True, variant="improved", beta=0.02)),
+    ("nmni_madgwick_improved", dict(algorithm="madgwick", nmni=True, **RECOMMENDED)),
     ("nmni_mahony_improved", dict(algorithm="mahony", nmni=True, variant="improved")),
 ]
 TILT = [(a, nmni) for a in ("complementary", "kalman") for nmni in (False, True)]

@@ -9,6 +9,7 @@ import pytest
 
 broad = pytest.importorskip("ptu_reference.evaluation.broad")
 from nmni_fusion.batch import estimate  # noqa: E402
+from nmni_fusion.params import RECOMMENDED  # noqa: E402
 from nmni_fusion.profiles import profile_params  # noqa: E402
 
 #: the BROAD figures were chosen for BROAD's IMU: its sensor profile (timing) is part of them
@@ -91,7 +92,7 @@ def test_issue15_goals_against_vqf_in_the_same_run(trials):
     kw = dict(nmni=True, variant="improved", **BROAD_CAUSAL)
     v6 = _peer_mean(trials, peers.run_vqf, "6d")
     v9 = _peer_mean(trials, peers.run_vqf, "9d")
-    m6 = _mean(trials, "6d", algorithm="madgwick", beta=0.02, **kw)
+    m6 = _mean(trials, "6d", algorithm="madgwick", beta=RECOMMENDED["beta"], **kw)
     m9 = _mean(trials, "9d", algorithm="mahony", **kw)
     assert m6["total_rmse_deg"] <= 0.9 * v6["total_rmse_deg"], (m6, v6)
     assert m6["inclination_rmse_deg"] <= 0.9 * v6["inclination_rmse_deg"], (m6, v6)
@@ -120,7 +121,7 @@ def test_issue15_smoother_against_offline_vqf_overall_and_per_group(trials):
                 algorithm="madgwick",
                 nmni=True,
                 variant="improved",
-                beta=0.02,
+                beta=RECOMMENDED["beta"],
                 offline=True,
                 **BROAD_SMOOTHER,
             )
@@ -157,9 +158,9 @@ def test_issue15_no_group_more_than_10_percent_behind_vqf(trials):
         for mode in ("6d", "9d")
     }
     for mode, alg, extra in (
-        ("6d", "madgwick", dict(beta=0.02)),
+        ("6d", "madgwick", dict(beta=RECOMMENDED["beta"])),
         ("9d", "mahony", {}),
-        ("9d", "madgwick", dict(beta=0.02)),
+        ("9d", "madgwick", dict(beta=RECOMMENDED["beta"])),
     ):
         ours = [
             broad.trial_metrics(
@@ -181,9 +182,9 @@ def test_issue15_no_group_more_than_10_percent_behind_vqf(trials):
 
 @pytest.mark.slow
 def test_smoother_never_worse_than_the_causal_filter_it_smooths_on_any_trial(trials):
-    """Every BROAD trial, the shipped settings (improved NMNI-Madgwick, β 0.02, neutral timing): the offline smoother's
+    """Every BROAD trial, the shipped settings (improved NMNI-Madgwick with params.RECOMMENDED, neutral timing): the offline smoother's
     6D inclination and 9D total RMSE at most 1.05 x the causal filter's (measured worst: 0.96 and 0.99)."""
-    kw = dict(algorithm="madgwick", nmni=True, variant="improved", beta=0.02)
+    kw = dict(algorithm="madgwick", nmni=True, variant="improved", beta=RECOMMENDED["beta"])
     worse = {}
     for t in trials:
         for mode, metric in (("6d", "inclination_rmse_deg"), ("9d", "total_rmse_deg")):

@@ -464,3 +464,29 @@ def test_lever_arm_scene_adds_the_linear_acceleration():
     mv = s.movement & (np.arange(s.acc.shape[0]) / s.rate > 4.0)
     assert np.sqrt(np.mean(dev[mv] ** 2)) > 0.3
     assert np.sqrt(np.mean(dev[: int(2.5 * s.rate)] ** 2)) < 0.05
+
+
+def test_a_start_in_motion_with_a_large_gyro_bias_does_not_run_away():
+    """Switched on in motion with a turn-on gyro bias of (6, -4.8, 3.6) deg/s (an uncalibrated consumer gyro; the
+    LSM9DS1's typical zero-rate level is ±30 dps): until its first rest the improved Madgwick's tilt follows the
+    low-passed specific force at most at 2β.  With β = 0.02 (0.04 rad/s) it could not follow the drift and ran away
+    (6D inclination RMSE 38.6 deg against VQF's 13.1 deg when this test was written); the shipped β keeps it at or
+    below VQF and near the improved Mahony, whose proportional correction has no such cap."""
+    from dataclasses import replace
+
+    c = R.scene(seed=3, rate=100.0, motion_start=0.2)
+    c = replace(c, gyr=c.gyr + np.radians([6.0, -4.8, 3.6]))
+    mad = R.inclination_rmse(estimate(c.gyr, c.acc, None, rate=c.rate, **KW["nmni_madgwick_improved"]), c)
+    mah = R.inclination_rmse(estimate(c.gyr, c.acc, None, rate=c.rate, **KW["nmni_mahony_improved"]), c)
+    vqf = R.inclination_rmse(_vqf_q(c), c)
+    assert mad <= 1.1 * vqf and mad <= 1.2 * mah, (mad, mah, vqf)
+    capped = R.inclination_rmse(
+        estimate(c.gyr, c.acc, None, rate=c.rate, **dict(KW["nmni_madgwick_improved"], beta=0.02)), c
+    )
+    assert capped > 2.0 * mad, (capped, mad)  # the cap is what this guards
+
+
+def _vqf_q(c):
+    from ptu_reference.evaluation import peers
+
+    return peers.run_vqf(c.gyr, c.acc, None, c.rate)

@@ -50,7 +50,7 @@
     # orientation of the sensor frame in tf_child_frame_id (the sensor's mount_rpy) [rad]; [-6.28319, 6.28319]; read-only
     tf_mount_rpy: [0.0, 0.0, 0.0]
     # Madgwick gradient-descent gain β [rad/s]; [0, 10]
-    beta: 0.02
+    beta: 0.1
     # accelerometer gradient: 'general' = Jᵀf of f = q⁻¹ ⊗ (0, e_z) ⊗ q − â (thesis eq. II.29-II.30 as printed; the same error in every mounting); 'published' = Madgwick (2010)'s closed form with |q| = 1 substituted (ahrs, imu_tools; its part along q, and so its step, depend on the mounting); one of 'general', 'published'
     acc_gradient: "general"
     # 9D magnetometer gradient: 'general' = Jᵀf_b of f_b = q⁻¹ ⊗ (0, b) ⊗ q − m̂ with b = (0, b_h, b_z) in ENU (thesis eq. II.29-II.30 as printed; mounting-independent); 'published' = Madgwick (2010) Jᵀf_b with b = (b_x, 0, b_z) in the report's x-north frame (= ahrs, imu_tools 'nwu'); 'imu_tools_enu' = the same Jᵀf_b with b on the ENU north axis (imu_tools 'enu'); 'tangential' = the suite's earlier form (radial part dropped); one of 'general', 'published', 'imu_tools_enu', 'tangential'
@@ -131,7 +131,7 @@
     motion_bias_tau_init: 3.0
     # improved (first-rest start-up, with acc_init_average): when a bias is adopted at a rest, restart the start-up average of the specific force there (the tilt only); any
     adopt_reaverage: true
-    # improved Madgwick: a correction step longer than the remaining tilt error aligns the tilt exactly instead (Madgwick's normalised gradient step turns by 2·β·Δt whatever the error, so at rest it overshoots and chatters by that step: 0.09° per sample at 25 Hz with β = 0.02, 1.8° with β = 0.4); any
+    # improved Madgwick: a correction step longer than the remaining tilt error aligns the tilt exactly instead (Madgwick's normalised gradient step turns by 2·β·Δt whatever the error, so at rest it overshoots and chatters by that step: 0.46° per sample at 25 Hz with β = 0.1, 1.8° with β = 0.4); any
     madgwick_step_limit: true
     # improved: while the in-motion bias is being learnt (its gain schedule), map the tilt-correction rate back to the sensor frame through the strapdown rotation low-passed like the specific force (the rotation the correction saw, as VQF's motion bias estimate) instead of the current one; any
     motion_bias_lp_rotation: true

@@ -18,6 +18,7 @@ import numpy as np
 from imu_driver.common.params import ParamError
 
 from .causal import estimate_full
+from .params import RECOMMENDED
 
 __all__ = ["estimate", "estimate_full", "VARIANTS", "variant_kwargs"]
 
@@ -43,9 +44,10 @@ VARIANTS = [
     ("nmni_kalman", dict(algorithm="kalman", nmni=True), _M, "NMNI per-axis Kalman, thesis preset"),
     (
         "nmni_madgwick_improved",
-        dict(algorithm="madgwick", nmni=True, variant="improved", beta=0.02),
+        dict(algorithm="madgwick", nmni=True, variant="improved", beta=RECOMMENDED["beta"]),
         _M,
-        "improved NMNI-Madgwick (strapdown-frame 2nd-order acc low-pass, in-motion bias, heading-only mag), β = 0.02",
+        "improved NMNI-Madgwick (strapdown-frame 2nd-order acc low-pass, in-motion bias, heading-only mag), "
+        f"β = {RECOMMENDED['beta']:g}",
     ),
     (
         "nmni_mahony_improved",
@@ -56,10 +58,10 @@ VARIANTS = [
     ),
     (
         "nmni_madgwick_smoother",
-        dict(algorithm="madgwick", nmni=True, variant="improved", beta=0.02, offline=True),
+        dict(algorithm="madgwick", nmni=True, variant="improved", beta=RECOMMENDED["beta"], offline=True),
         _M,
         "offline forward-backward smoother over the improved NMNI-Madgwick with the zero-phase inclination "
-        "refinement (non-causal; nmni_fusion.smoother), β = 0.02",
+        f"refinement (non-causal; nmni_fusion.smoother), β = {RECOMMENDED['beta']:g}",
     ),
 ]
 

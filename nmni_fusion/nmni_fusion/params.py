@@ -329,7 +329,7 @@ class ImprovedParams(ParamSpec):
         "improved Madgwick: a correction step longer than the remaining tilt "
         "error aligns the tilt exactly instead (Madgwick's normalised gradient "
         "step turns by 2·β·Δt whatever the error, so at rest it overshoots and "
-        "chatters by that step: 0.09° per sample at 25 Hz with β = 0.02, 1.8° with β = 0.4)",
+        "chatters by that step: 0.46° per sample at 25 Hz with β = 0.1, 1.8° with β = 0.4)",
     )
     motion_bias_lp_rotation: bool = param(
         True,
@@ -658,10 +658,13 @@ THESIS_STARTUP_IMPROVED = dict(THESIS_STARTUP, improved_bias_samples=1000, impro
 
 #: The recommended settings, the ones the node ships with (``nmni-fusion``, config/nmni_fusion.yaml): the improved
 #: variant (strapdown-frame accelerometer low-pass, in-motion gyro bias, first-rest start-up, heading-only
-#: magnetometer) with β = 0.02 for Madgwick (Mahony keeps Kp/Ki); neutral sensor timing.  The specs' own defaults
+#: magnetometer) with β = 0.1 for Madgwick (Mahony keeps Kp/Ki); neutral sensor timing.  In the improved Madgwick β
+#: caps the rate (2β) at which the tilt follows the low-passed specific force; the low-pass sets the response.  β
+#: between 0.02 and 0.1 gives the same figures on every robustness condition and on BROAD, and 0.1 keeps a start in
+#: motion with a gyro bias of several °/s from running away (docs/filters_robustness.md).  The specs' own defaults
 #: are the thesis' values (the batch API's defaults and the thesis reproduction); ``estimate(..., **RECOMMENDED)``
 #: runs the node's settings offline.
-RECOMMENDED = dict(variant="improved", beta=0.02)
+RECOMMENDED = dict(variant="improved", beta=0.1)
 #: The thesis' filter settings spelled out (the specs' defaults): the plain variant, Madgwick β = 0.40.
 THESIS_FILTER = dict(variant="thesis", beta=0.40)
 

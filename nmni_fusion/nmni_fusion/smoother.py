@@ -1,7 +1,7 @@
 """Offline (non-causal) forward-backward smoother over any nmni_fusion filter (pure numpy/numba, no ROS).
 
     from nmni_fusion.smoother import smooth
-    q = smooth(gyr, acc, mag=None, rate=285.714, algorithm='madgwick', nmni=True, variant='improved', beta=0.02)
+    q = smooth(gyr, acc, mag=None, rate=285.714, algorithm='madgwick', nmni=True, variant='improved', beta=0.1)
 
 Definition (what :func:`smooth` computes; ``test_smoother.py`` checks it against this text):
 

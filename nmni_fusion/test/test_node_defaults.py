@@ -1,4 +1,4 @@
-"""The node ships the recommended settings (params.RECOMMENDED: the improved variant, β = 0.02), declared as its
+"""The node ships the recommended settings (params.RECOMMENDED: the improved variant, β = 0.1), declared as its
 defaults and written into config/nmni_fusion.yaml; the batch API keeps the specs' (thesis) defaults; the bench's
 four filters run the thesis' settings; the imu_tools drop-ins keep imu_tools' defaults."""
 
@@ -31,9 +31,9 @@ def test_node_started_without_parameters_runs_the_recommended_filter():
         node = FusionNode("defaults_probe", context=ctx)
         try:
             assert node.get_parameter("variant").value == "improved"
-            assert node.get_parameter("beta").value == pytest.approx(0.02)
+            assert node.get_parameter("beta").value == pytest.approx(0.1)
             rec = node.filter.config.record
-            assert rec.improved == 1 and rec.beta == pytest.approx(0.02)
+            assert rec.improved == 1 and rec.beta == pytest.approx(0.1)
         finally:
             node.destroy_node()
         drop = ImuFilterMadgwickNode("dropin_probe", context=ctx)

@@ -337,7 +337,7 @@ def test_specific_force_average_restarts_at_the_first_rest(variant):
     t, gyr, acc, q_true = _scene(_tilt_then_rest, 12.0, seed=4)
     from nmni_fusion.batch import VARIANTS as NAMED
 
-    kw = {n: k for n, k, _, _ in NAMED}[variant]  # the named variants (β = 0.02; Kp = 3)
+    kw = {n: k for n, k, _, _ in NAMED}[variant]  # the named variants (β = 0.1; Kp = 3)
     on = estimate_full(gyr, acc, None, rate=RATE, **kw)
     off = estimate_full(gyr, acc, None, rate=RATE, **kw, adopt_reaverage=False)
     assert on["bias_calibrated"] and off["bias_calibrated"]

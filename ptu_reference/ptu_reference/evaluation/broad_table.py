@@ -24,6 +24,9 @@ import itertools
 import sys
 import time
 
+from nmni_fusion.params import RECOMMENDED  # noqa: E402  (the shipped settings: one source)
+
+_B = RECOMMENDED["beta"]
 ROWS = [
     ("VQF 2.1.2 (defaults, updateBatch)", "vqf", {}),
     ("Madgwick, raw gyro, β=0.04", "madgwick", dict(nmni=False, beta=0.04)),
@@ -34,32 +37,27 @@ ROWS = [
     ("NMNI-Mahony (thesis Kp/Ki)", "mahony", dict(nmni=True)),
     ("NMNI-complementary α=0.98", "complementary", dict(nmni=True)),
     ("NMNI-Kalman (thesis Q/R)", "kalman", dict(nmni=True)),
-    (
-        "improved NMNI-Madgwick, β=0.02 (defaults: CV-selected by 6D inclination)",
-        "madgwick",
-        dict(nmni=True, variant="improved", beta=0.02),
-    ),
-    (
-        "improved NMNI-Madgwick, β=0.1, motion_bias_tau=150 (in-sample best 6D total)",
-        "madgwick",
-        dict(nmni=True, variant="improved", beta=0.1, motion_bias_tau=150.0),
-    ),
+    (f"improved NMNI-Madgwick, β={_B:g} (the shipped settings)", "madgwick", dict(nmni=True, **RECOMMENDED)),
     ("improved NMNI-Mahony, Kp=20", "mahony", dict(nmni=True, variant="improved", kp=20.0)),
     ("improved NMNI-Mahony (thesis Kp/Ki)", "mahony", dict(nmni=True, variant="improved")),
 ]
-_IM = dict(nmni=True, variant="improved", beta=0.02)
+_IM = dict(nmni=True, **RECOMMENDED)
 ABLATION = [
-    ("improved Madgwick β=0.02 without acc low-pass", "madgwick", dict(_IM, acc_lowpass_tau=0.0)),
-    ("improved Madgwick β=0.02, first-order acc low-pass", "madgwick", dict(_IM, acc_lowpass_order=1)),
-    ("improved Madgwick β=0.02, no in-motion bias", "madgwick", dict(_IM, motion_bias_tau=0.0)),
+    (f"improved Madgwick β={_B:g} without acc low-pass", "madgwick", dict(_IM, acc_lowpass_tau=0.0)),
+    (f"improved Madgwick β={_B:g}, first-order acc low-pass", "madgwick", dict(_IM, acc_lowpass_order=1)),
+    (f"improved Madgwick β={_B:g}, no in-motion bias", "madgwick", dict(_IM, motion_bias_tau=0.0)),
     (
-        "improved Madgwick β=0.02, 1st order, no in-motion bias",
+        f"improved Madgwick β={_B:g}, 1st order, no in-motion bias",
         "madgwick",
         dict(_IM, acc_lowpass_order=1, motion_bias_tau=0.0),
     ),
-    ("improved Madgwick β=0.02, per-axis gating", "madgwick", dict(_IM, joint_gating=False)),
-    ("improved Madgwick β=0.02, thesis N=100/n=10", "madgwick", dict(_IM, improved_bias_samples=0, improved_window=0)),
-    ("improved Madgwick β=0.02 + rest bias re-est. 5 s", "madgwick", dict(_IM, rest_bias_tau=5.0)),
+    (f"improved Madgwick β={_B:g}, per-axis gating", "madgwick", dict(_IM, joint_gating=False)),
+    (
+        f"improved Madgwick β={_B:g}, thesis N=100/n=10",
+        "madgwick",
+        dict(_IM, improved_bias_samples=0, improved_window=0),
+    ),
+    (f"improved Madgwick β={_B:g} + rest bias re-est. 5 s", "madgwick", dict(_IM, rest_bias_tau=5.0)),
     (
         "improved Mahony (thesis Kp/Ki), 1st order, no in-motion bias (old default)",
         "mahony",
