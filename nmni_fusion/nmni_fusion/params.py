@@ -659,9 +659,9 @@ THESIS_STARTUP_IMPROVED = dict(THESIS_STARTUP, improved_bias_samples=1000, impro
 #: The recommended settings, the ones the node ships with (``nmni-fusion``, config/nmni_fusion.yaml): the improved
 #: variant (strapdown-frame accelerometer low-pass, in-motion gyro bias, first-rest start-up, heading-only
 #: magnetometer) with β = 0.1 for Madgwick (Mahony keeps Kp/Ki); neutral sensor timing.  In the improved Madgwick β
-#: caps the rate (2β) at which the tilt follows the low-passed specific force; the low-pass sets the response.  β
-#: between 0.02 and 0.1 gives the same figures on every robustness condition and on BROAD, and 0.1 keeps a start in
-#: motion with a gyro bias of several °/s from running away (docs/filters_robustness.md).  The specs' own defaults
+#: caps the rate (2β) at which the tilt follows the low-passed specific force; the low-pass sets the response, so
+#: raising β from 0.02 to 0.1 leaves the robustness matrix and BROAD all but unchanged, and 0.1 keeps a start in
+#: motion with a gyro bias of several °/s from running away (nmni_fusion/README.md).  The specs' own defaults
 #: are the thesis' values (the batch API's defaults and the thesis reproduction); ``estimate(..., **RECOMMENDED)``
 #: runs the node's settings offline.
 RECOMMENDED = dict(variant="improved", beta=0.1)

@@ -279,12 +279,16 @@ def test_fusion_node_warns_when_the_tilt_disagrees_with_gravity():
         node = FusionNode("nmni_tilt", context=ctx, parameter_overrides=[Parameter("stale_timeout", value=600.0)])
         try:
             t, gyr, acc = _roll_stream(deg_per_s=True)
+            warned = None
             for k in range(t.size):
                 now = node.get_clock().now().nanoseconds * 1e-9
                 assert node._step(now, float(t[k]), *gyr[k].tolist(), *acc[k].tolist()) is not None
-            level, text, kv = node._status()[0][1:]
+                if warned is None and node.tilt.warning:
+                    warned = node._status()[0][1:]  # the status while the check warns
+            assert warned is not None, node.tilt.max_angle
+            level, text, kv = warned
             assert level == 1 and text.startswith("tilt disagrees with gravity"), text
-            assert kv["tilt_warnings"] == 1 and kv["tilt_disagreement_max_deg"] > TILT_MAX, kv
+            assert kv["tilt_warnings"] == 1 and kv["tilt_disagreement_deg"] > TILT_MAX, kv
             node._reset("test", "resets_gap")  # a reset starts the check again
             t, gyr, acc = _roll_stream()
             for k in range(t.size):
