@@ -57,15 +57,21 @@ def rest_mean(gyr: np.ndarray, seg: tuple[int, int], rate: float) -> np.ndarray 
     return gyr[a:b].mean(axis=0)
 
 
+def rest_means(trial) -> list[np.ndarray]:
+    """The gyro means (:func:`rest_mean`) of the trial's rests that are long enough, in time order."""
+    means = (rest_mean(trial.gyr, s, trial.rate) for s in rest_segments(trial.movement))
+    return [m for m in means if m is not None]
+
+
 def integration_estimate(trial) -> tuple[np.ndarray, np.ndarray]:
     """Strapdown integration with the first rest's gyro mean as the bias, the rate zeroed at rest; returns the
     orientations and the bias used (rad/s)."""
     from imu_driver.common.quaternion import quat_integrate
 
-    segs = [s for s in rest_segments(trial.movement) if rest_mean(trial.gyr, s, trial.rate) is not None]
-    if not segs:
+    means = rest_means(trial)
+    if not means:
         raise ValueError(f"{trial.name}: no rest of at least 1 s to take the bias from")
-    bias = rest_mean(trial.gyr, segs[0], trial.rate)
+    bias = means[0]
     w = trial.gyr - bias
     w[~trial.movement] = 0.0
     valid = np.flatnonzero(np.all(np.isfinite(trial.quat), axis=1))
@@ -81,7 +87,7 @@ def integration_estimate(trial) -> tuple[np.ndarray, np.ndarray]:
 
 def rest_bias_change(trial) -> float:
     """Largest per-axis difference (°/s) between the gyro means of the first and the last rest (NaN if one rest)."""
-    means = [m for m in (rest_mean(trial.gyr, s, trial.rate) for s in rest_segments(trial.movement)) if m is not None]
+    means = rest_means(trial)
     if len(means) < 2:
         return float("nan")
     return float(np.degrees(np.max(np.abs(means[-1] - means[0]))))

@@ -46,7 +46,10 @@ def test_no_warning_on_broad(name):
     assert worst[label] < HEALTHY_MAX, (label, worst[label])
 
 
-@pytest.mark.parametrize("scene", ["lever_arm", "rate_25hz", "held_samples", "vertical_mounting", "other_imu"])
+@pytest.mark.parametrize(
+    "scene",
+    ["lever_arm", "rate_25hz", "rate_1000hz", "held_samples", "power_up_in_motion", "vertical_mounting", "other_imu"],
+)
 def test_no_warning_on_the_robustness_scenes(scene):
     tr = R.scene(seed=0, **R.SCENES[scene])
     for name in IMPROVED:

@@ -62,8 +62,8 @@ class TiltCheck:
     """The tilt disagreement of an orientation estimate, sample by sample.
 
     ``up``: the world frame's up axis in that frame (ENU, NWU: ``(0, 0, 1)``; NED: ``(0, 0, -1)``), where the
-    specific force at rest points.  The low-pass starts from the first sample (its initial value takes no
-    time to forget); the disagreement is reported once the low-pass has run for one time constant."""
+    specific force at rest points.  The low-pass starts as the mean of the samples so far, so that its first
+    sample weighs no more than any other; the disagreement is reported once it has run for one time constant."""
 
     def __init__(self, params: TiltCheckParams | None = None, up=(0.0, 0.0, 1.0)):
         self.params = params or TiltCheckParams()

@@ -36,7 +36,8 @@ Usage::
   keep the requested factor (below 90 % for 5 s) one WARN line says so, once.
 * At the end one summary: samples per topic, drops (samples missing between header stamps), the diagnostics
   levels seen while the sensors ran (with the status names that were not OK; what nodes reported before the first
-  sensor sample or before their clock started, waiting for the bench, on a line of its own), the levels at the end, the bag's path and size.
+  sensor sample or before their clock started, waiting for the bench, on a line of its own), the levels at the
+  end, the bag's path and size.
 * ``--foxglove [PORT]`` adds the Foxglove bridge (``imu_driver.tools.foxglove_bridge``) on 127.0.0.1:PORT.
 """
 

@@ -24,7 +24,7 @@ import itertools
 import sys
 import time
 
-from nmni_fusion.params import RECOMMENDED  # noqa: E402  (the shipped settings: one source)
+from nmni_fusion.params import RECOMMENDED  # the shipped settings: one source
 
 _B = RECOMMENDED["beta"]
 ROWS = [
